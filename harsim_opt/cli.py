@@ -1,0 +1,100 @@
+"""The ``harsim-opt`` command.
+
+Every sub-command mirrors a function of the Python API. Bad input (a parameter, a file, a
+field) ends with a one-line message on stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+
+from .errors import HarsimError
+
+EXIT_BAD_INPUT = 2
+
+COMMANDS: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {}
+
+
+def command(name: str, help: str):
+    """Register ``func(args) -> int`` as sub-command ``name``; ``func.configure(parser)``
+    adds its arguments."""
+    def wrap(func):
+        COMMANDS[name] = (func, help)
+        return func
+    return wrap
+
+
+def _add_subject(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--sex", required=True, help="female or male")
+    p.add_argument("--stature-percentile", type=float, default=50.0,
+                   help="stature percentile, 1-99 (default 50)")
+    p.add_argument("--mass-percentile", type=float, default=50.0,
+                   help="body-mass percentile, 1-99 (default 50)")
+    p.add_argument("--age-group", default="20+",
+                   help="NHANES age group: 20+, 20-29, ..., 70-79, 80+ (default 20+)")
+    p.add_argument("--stature", type=float, help="explicit stature, m (overrides percentile)")
+    p.add_argument("--mass", type=float, help="explicit body mass, kg (overrides percentile)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+
+
+def _subject_from_args(args):
+    from .anthropometry import Subject
+
+    subject = Subject.from_percentiles(args.sex, args.stature_percentile,
+                                       args.mass_percentile, args.age_group)
+    if args.stature is not None or args.mass is not None:
+        subject = Subject(subject.sex,
+                          args.stature if args.stature is not None else subject.stature_m,
+                          args.mass if args.mass is not None else subject.mass_kg,
+                          age_group=subject.age_group)
+    return subject
+
+
+@command("subject", "print a person of the population: dimensions, segment lengths and masses")
+def _cmd_subject(args) -> int:
+    from .describe import describe_subject, format_subject
+
+    info = describe_subject(_subject_from_args(args))
+    print(json.dumps(info, indent=2) if args.json else format_subject(info))
+    return 0
+
+
+_cmd_subject.configure = _add_subject
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="harsim-opt",
+        description="Whole-body postural loading (HARSIM rebuilt): spine forces and "
+                    "intradiscal pressure, posture prediction and workplace optimisation.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (func, help) in COMMANDS.items():
+        p = sub.add_parser(name, help=help, description=help)
+        func.configure(p)
+        p.set_defaults(func=func)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except HarsimError as exc:
+        print(f"harsim-opt {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        print(f"harsim-opt {args.command}: error: {exc.filename}: {exc.strerror}",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,27 @@
+"""Physical and model constants, each with its source.
+
+SI units throughout: m, kg, N, N·m, Pa, rad.
+"""
+
+from __future__ import annotations
+
+#: Standard gravity, m/s², acting along the world -z axis (design convention).
+GRAVITY = 9.81
+
+#: Poisson's ratio of the spine material, as the seed paper (Guerra et al., HARSIM,
+#: section 4, after Goel 1988, Shirazi-Adl 1984, Lavaste 1992).
+POISSON_SPINE = 0.46
+
+#: Relaxation of the effective Young's modulus (seed paper, section 4, Figure 1):
+#: start value, Pa, and the deformation limits at any node, m and rad.
+E_START = 1.0e9
+RELAX_MAX_DISPLACEMENT = 0.0005
+RELAX_MAX_ROTATION = 0.0085
+
+#: Dynamic factor for rapid movements: static results times about 1.2
+#: (McGill SM, Norman RW, J Biomech 1985;18(12):877-885, as cited by the seed paper, sec. 7).
+DYNAMIC_FACTOR = 1.2
+
+#: NIOSH back compression limits, N (Waters et al. 1993): design and upper limit.
+NIOSH_COMPRESSION_DESIGN = 3400.0
+NIOSH_COMPRESSION_UPPER = 6400.0

@@ -1,0 +1,74 @@
+"""Exceptions and warnings of harsim_opt.
+
+Every error the package raises on purpose derives from :class:`HarsimError`, so the
+CLI can turn it into a one-line message and exit status 2 without a traceback.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+class HarsimError(Exception):
+    """Base class of every deliberate harsim_opt error."""
+
+
+class InputError(HarsimError, ValueError):
+    """A parameter has a value that is not allowed.
+
+    The message names the parameter, the value received and what is allowed, e.g.
+    ``stature_percentile = 120: must lie in (0, 100)``. ``source`` (a file name) and
+    ``line`` are filled in by readers of study and scenario files.
+    """
+
+    def __init__(self, field: str, value: object, allowed: str, *, source: str | None = None,
+                 line: int | None = None):
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        self.source = source
+        self.line = line
+        super().__init__(self._message())
+
+    def _message(self) -> str:
+        where = ""
+        if self.source:
+            where = f"{self.source}" + (f", line {self.line}" if self.line else "") + ": "
+        return f"{where}{self.field} = {self.value!r}: {self.allowed}"
+
+    def located(self, source: str, line: int | None = None) -> InputError:
+        """A copy of this error that names the file (and line) it came from."""
+        return InputError(self.field, self.value, self.allowed, source=source,
+                          line=line if line is not None else self.line)
+
+
+class StructureError(HarsimError):
+    """The structure cannot carry its loads (no clamp, a mechanism, a singular system)."""
+
+
+class NumericalError(HarsimError):
+    """A result would contain NaN or infinite values, or a solver failed."""
+
+
+class RangeOfMotionError(HarsimError):
+    """A joint angle lies outside its range of motion (raised in strict mode only)."""
+
+
+@dataclass(frozen=True)
+class RangeOfMotionWarning:
+    """One joint angle past its limit: a result carries a list of these.
+
+    Angles in radians; ``limit`` is the bound that was passed (lower or upper).
+    """
+
+    joint: str
+    axis: str
+    value: float
+    limit: float
+    posture: int = 0
+
+    def __str__(self) -> str:
+        import math
+
+        return (f"{self.joint} {self.axis} = {math.degrees(self.value):.1f} deg is past its "
+                f"limit {math.degrees(self.limit):.1f} deg")

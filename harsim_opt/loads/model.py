@@ -1,0 +1,123 @@
+"""Loads and supports as plain data.
+
+A load is a force (N) and a moment (N·m), both in world coordinates, acting at a point of
+a segment. A support is a point of a segment held by the environment along chosen world
+directions: ``rigid`` (no displacement along them), ``elastic`` (a spring of given
+stiffness, N/m) or ``contact`` (unilateral: the surface pushes along its normal and never
+pulls; optionally a compliant cushion). Points are given in the segment's frame (m) or as
+a landmark name (``grip_l``, ``ischium_r``, ...). Any vector may carry a leading posture
+axis ``(n, 3)`` so that one load can vary across a batch (a sweep over load distance).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..names import SEGMENTS
+
+SUPPORT_KINDS = ("rigid", "elastic", "contact")
+
+
+def _vector(value, name: str) -> np.ndarray:
+    v = np.asarray(value, dtype=float)
+    if v.shape[-1:] != (3,) or v.ndim > 2:
+        raise InputError(name, value, "must be a 3-vector [x, y, z] (or one per posture)")
+    if not np.all(np.isfinite(v)):
+        raise InputError(name, value, "must contain finite numbers")
+    return v
+
+
+def _segment(name: str, field_name: str) -> str:
+    if name not in SEGMENTS:
+        raise InputError(field_name, name, f"must be a segment: {', '.join(SEGMENTS)}")
+    return name
+
+
+@dataclass(frozen=True)
+class PointLoad:
+    """External load on a segment: ``force`` N and ``moment`` N·m in world axes, applied at
+    ``point`` (segment frame, m, or a landmark name)."""
+
+    segment: str
+    force: np.ndarray
+    point: np.ndarray | str = field(default_factory=lambda: np.zeros(3))
+    moment: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    label: str = ""
+
+    def __post_init__(self):
+        _segment(self.segment, "load.segment")
+        object.__setattr__(self, "force", _vector(self.force, "load.force"))
+        object.__setattr__(self, "moment", _vector(self.moment, "load.moment"))
+        if not isinstance(self.point, str):
+            object.__setattr__(self, "point", _vector(self.point, "load.point"))
+
+
+@dataclass(frozen=True)
+class Support:
+    """A point of ``segment`` held by the environment (see module docstring).
+
+    ``directions`` (k, 3) are world unit vectors: the constrained directions of a
+    ``rigid`` or ``elastic`` support; for a ``contact``, the single direction in which the
+    surface pushes the body (its outward normal). ``moments`` optionally lists world axes
+    about which a ``rigid`` support also blocks rotation (a clamp). ``stiffness`` N/m
+    (elastic, or a compliant contact); ``gap`` m between the point and a contact surface.
+    """
+
+    segment: str
+    kind: str
+    directions: np.ndarray
+    point: np.ndarray | str = field(default_factory=lambda: np.zeros(3))
+    moments: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    stiffness: float | None = None
+    gap: float = 0.0
+    label: str = ""
+
+    def __post_init__(self):
+        _segment(self.segment, "support.segment")
+        if self.kind not in SUPPORT_KINDS:
+            raise InputError("support.kind", self.kind,
+                             f"must be one of {', '.join(SUPPORT_KINDS)}")
+        d = np.atleast_2d(np.asarray(self.directions, float))
+        m = np.asarray(self.moments, float).reshape(-1, 3)
+        if d.shape[-1] != 3 or not np.all(np.isfinite(d)):
+            raise InputError("support.directions", self.directions,
+                             "must be a list of finite 3-vectors")
+        if np.any(np.linalg.norm(d, axis=-1) < 1e-12):
+            raise InputError("support.directions", self.directions, "must not be zero vectors")
+        d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+        if m.size:
+            m = m / np.linalg.norm(m, axis=-1, keepdims=True)
+        if self.kind == "contact" and (d.shape[0] != 1 or m.size):
+            raise InputError("support.directions", self.directions,
+                             "a contact has exactly one direction (its normal) and no moments")
+        if self.kind == "elastic" and not (self.stiffness and self.stiffness > 0):
+            raise InputError("support.stiffness", self.stiffness,
+                             "an elastic support needs a positive stiffness in N/m")
+        if self.stiffness is not None and not (np.isfinite(self.stiffness)
+                                               and self.stiffness > 0):
+            raise InputError("support.stiffness", self.stiffness, "must be positive, N/m")
+        if not np.isfinite(self.gap) or self.gap < 0:
+            raise InputError("support.gap", self.gap, "must be >= 0 m")
+        object.__setattr__(self, "directions", d)
+        object.__setattr__(self, "moments", m)
+        if not isinstance(self.point, str):
+            object.__setattr__(self, "point", _vector(self.point, "support.point"))
+
+    @property
+    def n_rows(self) -> int:
+        return self.directions.shape[0] + self.moments.shape[0]
+
+
+def floor_clamp(foot: str, skeleton) -> Support:
+    """A foot standing on the floor, held rigidly (three forces, three moments) at the
+    midpoint of its heel and toe points."""
+    side = foot[-1]
+    seg, heel = skeleton.landmarks[f"heel_{side}"]
+    _, toe = skeleton.landmarks[f"toe_{side}"]
+    # the toe landmark lives on the toes segment: express it in the foot frame at q = 0
+    toe_in_foot = (skeleton.segment_tip_local[seg] + toe)
+    return Support(foot, "rigid", np.eye(3), point=0.5 * (heel + toe_in_foot),
+                   moments=np.eye(3), label=f"floor under {foot}")
