@@ -103,16 +103,19 @@ _LUMBAR_STANDING = -np.array([21.6, 12.7, 9.1, 5.9, 1.2])
 #: kyphosis less the L1/L2 lordosis, over the three joints T10/T11 ... T12/L1.
 _KYPHOSIS_STANDING = 24.1 / 7
 _KYPHOSIS_SEATED = 22.8 / 7
-_TL_STANDING = (5.7 + 1.2) / 3
+_TL_STANDING = (5.7 - _LUMBAR_STANDING[-1]) / 3
 _CERVICAL_STANDING = -4.7 / 5
 _CERVICAL_SEATED = 0.5 / 5
 
 #: Seated lumbar lordosis L1-L5 (superior endplates, so the joints L1/L2 ... L4/L5):
-#: 0.7 deg against 35.6 deg standing (Nishida 2020 via VIVA+, V3); those joints keep that
-#: fraction of their standing lordosis. L5/S1, outside the measurement, keeps its
+#: 0.7 deg against 35.6 deg standing (Nishida 2020 via VIVA+, V3). Those four joints
+#: together keep that fraction of their standing lordosis, the loss shared equally among
+#: them (Nishida gives only the total). L5/S1, outside the measurement, keeps its
 #: standing value (no seated figure found).
-_SEATED_LORDOSIS_FRACTION = np.array([1.0] + [0.7 / 35.6] * 4)
-_TL_SEATED = (12.5 + 1.2 * _SEATED_LORDOSIS_FRACTION[-1]) / 3
+_SEATED_LORDOSIS_FRACTION = 0.7 / 35.6
+_LUMBAR_SEATED = _LUMBAR_STANDING.copy()
+_LUMBAR_SEATED[1:] -= (1 - _SEATED_LORDOSIS_FRACTION) * _LUMBAR_STANDING[1:].sum() / 4
+_TL_SEATED = (12.5 - _LUMBAR_SEATED[-1]) / 3
 
 _STANDING = _neutral_flexion(_LUMBAR_STANDING, _TL_STANDING, _KYPHOSIS_STANDING,
                              _CERVICAL_STANDING)
@@ -123,6 +126,6 @@ _STANDING = _neutral_flexion(_LUMBAR_STANDING, _TL_STANDING, _KYPHOSIS_STANDING,
 NEUTRAL_SPINE_FLEXION = {
     "standing": _STANDING,
     "sitting_erect": _STANDING,
-    "sitting": _neutral_flexion(_LUMBAR_STANDING * _SEATED_LORDOSIS_FRACTION, _TL_SEATED,
-                                _KYPHOSIS_SEATED, _CERVICAL_SEATED),
+    "sitting": _neutral_flexion(_LUMBAR_SEATED, _TL_SEATED, _KYPHOSIS_SEATED,
+                                _CERVICAL_SEATED),
 }

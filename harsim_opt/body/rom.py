@@ -56,3 +56,25 @@ def check_rom(skeleton: Skeleton, q, *, strict: bool = False) -> list[RangeOfMot
     if strict and out:
         raise RangeOfMotionError(f"posture {out[0].posture}: {out[0]} (strict mode)")
     return out
+
+
+def dof_limits(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
+    """Per-DOF bounds ``(lower, upper)`` of shape ``(N_DOF,)``, rad (or m), for posture
+    prediction: spinal joints as neutral standing plus their per-level range, the head
+    joint likewise, limb joints their anatomical range; the floating base is unbounded.
+    Zone totals are not box bounds: they are checked by :func:`check_rom`.
+    """
+    lower = np.full(len(DOF_NAMES), -np.inf)
+    upper = np.full(len(DOF_NAMES), np.inf)
+    neutral = spine_angles(skeleton.neutral["standing"])  # (25, 3)
+    level = np.concatenate([spine_level_limits(), head_limits()[None]])  # (25, 3, 2)
+    first = DOF_INDEX[f"{LEVELS[0]}_{SPINE_AXES[0]}"]
+    span = slice(first, first + 3 * len(LEVELS))
+    lower[span] = (neutral + level[..., 0]).ravel()
+    upper[span] = (neutral + level[..., 1]).ravel()
+    limbs = limb_limits()
+    for i, name in enumerate(DOF_NAMES):
+        key, _, side = name.rpartition("_")
+        if side in SIDES and key in limbs:
+            lower[i], upper[i] = limbs[key]
+    return lower, upper
