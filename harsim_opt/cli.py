@@ -65,6 +65,42 @@ def _cmd_subject(args) -> int:
 _cmd_subject.configure = _add_subject
 
 
+def _add_evaluate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="scenario TOML file (see studies/scenarios/)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--pressure-model", help="override the scenario's pressure model")
+
+
+@command("evaluate", "evaluate one scenario: forces, moments and IDP at every joint")
+def _cmd_evaluate(args) -> int:
+    import dataclasses
+
+    from .scenario import evaluate_scenario, load_scenario
+    from .tables import format_evaluation
+
+    scenario = load_scenario(args.scenario)
+    if args.pressure_model:
+        from .pressure import MODELS
+        from .errors import InputError
+
+        if args.pressure_model not in MODELS:
+            raise InputError("--pressure-model", args.pressure_model,
+                             f"must be one of {', '.join(MODELS)}")
+        scenario = dataclasses.replace(
+            scenario, options={**scenario.options, "pressure_model": args.pressure_model})
+    ev, _ = evaluate_scenario(scenario)
+    if args.json:
+        print(json.dumps({"scenario": str(args.scenario), "title": scenario.title,
+                          "subject": scenario.subject.label, **ev.to_dict()}, indent=2))
+    else:
+        print(format_evaluation(ev, title=scenario.title or str(args.scenario),
+                                subject=scenario.subject.label))
+    return 0
+
+
+_cmd_evaluate.configure = _add_evaluate
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="harsim-opt",

@@ -1,0 +1,401 @@
+"""One evaluation, batched over postures: posed subject -> loads -> FEM -> joint loads, IDP.
+
+Pipeline (each step a function of plain data):
+
+1. forward kinematics of the postures (:mod:`harsim_opt.body`);
+2. applied wrenches: segment weights at their centres of mass (trunk slices included) and
+   the external loads (:mod:`harsim_opt.loads.applied`);
+3. the spine: a 24-element space frame clamped at S1, loaded by the transfer rule of
+   :mod:`harsim_opt.loads.transfer`, with the supports that act on spine-borne segments,
+   its effective Young's modulus relaxed as in the seed paper (:mod:`harsim_opt.fem`);
+4. the lower body: a chain toe - ankle - knee - hip - pelvis - hip - knee - ankle - toe
+   loaded by the pelvis and legs and by what the spine puts on the sacrum, held by the
+   floor under the feet (by default) and any seat or other support on those segments;
+5. joint loads: at the 24 intervertebral levels from the spine's element end forces; at
+   the head joint and the 18 limb joints by the statics of the part beyond the joint
+   (every load and support reaction on it), which the frame method gives identically
+   for these statically determinate branches;
+6. intradiscal pressure at every spinal level (:mod:`harsim_opt.pressure`).
+
+Sign conventions of the reported joint loads. Each joint has a local frame: x along the
+distal segment, pointing away from the joint (for a spinal level: the vertebra above it,
+superior), y the distal segment's left axis made perpendicular to x, z = x × y (for the
+spine: posterior). The reported wrench is the action of the part beyond the joint (for
+the spine: everything above the level) on the part before it, i.e. the resultant of all
+loads on the distal part, moments about the joint centre; ``axial_N`` is reported as
+compression positive (minus its x component), like the seed paper's Table 3.
+``moment_y_Nm`` about a spinal level is then positive for a flexion moment (loads in
+front), ``moment_z_Nm`` for a moment bending the upper body to the right.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .anthropometry import Subject, vertebra_sections
+from .body import Skeleton, build_skeleton, check_rom, landmark, pose, spine_geometry
+from .body.kinematics import segment_index
+from .constants import DYNAMIC_FACTOR
+from .errors import NumericalError
+from .fem import ChainModel, Clamp, Contact, Rigid, Spring, element_axes, relax_modulus, solve_chain
+from .loads.applied import Wrenches, external, gravity, support_points
+from .loads.model import PointLoad, Support, floor_clamp
+from .loads.transfer import (
+    ARM_NODES,
+    ARM_SEGMENT_IDS,
+    LOWER_BODY,
+    arm_toward_head,
+    coupling_rows,
+    nodal_wrenches,
+    spine_weights,
+)
+from .names import ARM_JOINTS, ARM_SEGMENTS, JOINTS, LEG_JOINTS, LEG_SEGMENTS, LEVELS, SIDES
+from .names import SEGMENTS, VERTEBRAE
+from .pressure import disc_areas, intradiscal_pressure
+
+#: Wrench components reported per joint (local frame, see the module docstring).
+COMPONENTS = ("axial_N", "shear_y_N", "shear_z_N", "torsion_Nm", "moment_y_Nm", "moment_z_Nm")
+
+#: Levels with an intervertebral disc (C1/C2 and C0/C1 are synovial joints): where a
+#: pressure objective looks by default.
+DISC_LEVELS = LEVELS[:-2]
+
+#: Lower-body chain: node order and the segments lumped onto each node.
+_LOWER_NODES = ("mtp_l", "ankle_l", "knee_l", "hip_l", "pelvis", "hip_r", "knee_r",
+                "ankle_r", "mtp_r")
+_LOWER_NODE_OF = {"pelvis": 4}
+for _side, _nodes in (("l", (0, 1, 2, 3)), ("r", (8, 7, 6, 5))):
+    for _seg, _node in zip(("toes", "foot", "shank", "thigh"), _nodes):
+        _LOWER_NODE_OF[f"{_seg}_{_side}"] = _node
+
+#: Lower-body chain section (solid circle, radius 2 cm) and modulus: a model assumption;
+#: only the relative stiffness matters, and only where supports make it indeterminate.
+_LIMB_RADIUS = 0.02
+_LIMB_E = 1.0e9
+_ARM_ITERATIONS = 4
+
+
+@dataclass(frozen=True)
+class SupportResult:
+    """A support's reaction on the body: ``force`` N and ``moment`` N·m (world axes) at
+    ``point`` (world, m), each ``(n, 3)``; ``active (n,)`` False where a contact opened."""
+
+    label: str
+    segment: str
+    kind: str
+    point: np.ndarray
+    force: np.ndarray
+    moment: np.ndarray
+    active: np.ndarray
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Loads on every joint of ``n`` postures.
+
+    ``loads (n, 43, 6)``: the COMPONENTS of every joint of ``names.JOINTS``; ``idp (n, 25)``
+    Pa and ``compression (n, 25)`` N, ``bending (n, 25)`` N·m at the spinal levels;
+    ``supports``: one :class:`SupportResult` each (spine-borne ones first); ``E (n,)`` the
+    relaxed modulus, Pa, with ``binding (n,)``; ``warnings``: range-of-motion and load
+    warnings (strings carry the posture index).
+    """
+
+    q: np.ndarray
+    loads: np.ndarray
+    idp: np.ndarray
+    compression: np.ndarray
+    bending: np.ndarray
+    supports: tuple[SupportResult, ...]
+    E: np.ndarray
+    binding: np.ndarray
+    warnings: tuple = ()
+    pressure_model: str = "harsim"
+    dynamic: bool = False
+    equilibrium_residual: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def n(self) -> int:
+        return self.q.shape[0]
+
+    def peak_idp(self, levels: Sequence[str] = DISC_LEVELS) -> tuple[np.ndarray, np.ndarray]:
+        """Largest IDP (Pa) over ``levels`` and the level where it occurs, each ``(n,)``."""
+        idx = np.array([LEVELS.index(lv) for lv in levels])
+        sub = self.idp[:, idx]
+        at = np.argmax(sub, axis=1)
+        return sub[np.arange(self.n), at], np.array(levels)[at]
+
+    def table(self, posture: int = 0) -> pd.DataFrame:
+        """Tidy per-joint table of one posture: forces N, moments N·m, IDP MPa."""
+        df = pd.DataFrame(self.loads[posture], columns=COMPONENTS)
+        df.insert(0, "joint", JOINTS)
+        df["spinal"] = [j in LEVELS for j in JOINTS]
+        idp = np.full(len(JOINTS), np.nan)
+        idp[:len(LEVELS)] = self.idp[posture] / 1e6
+        df["idp_MPa"] = idp
+        return df
+
+    def to_dict(self, posture: int = 0) -> dict:
+        """Plain data of one posture (what ``harsim-opt evaluate --json`` prints)."""
+        joints = []
+        for i, name in enumerate(JOINTS):
+            row = {"joint": name, **{c: float(self.loads[posture, i, k])
+                                     for k, c in enumerate(COMPONENTS)}}
+            if i < len(LEVELS):
+                row["compression_N"] = float(self.compression[posture, i])
+                row["bending_Nm"] = float(self.bending[posture, i])
+                row["idp_MPa"] = float(self.idp[posture, i] / 1e6)
+            joints.append(row)
+        peak, level = self.peak_idp()
+        return {
+            "joints": joints,
+            "peak_idp_MPa": float(peak[posture] / 1e6),
+            "peak_level": str(level[posture]),
+            "pressure_model": self.pressure_model,
+            "dynamic": self.dynamic,
+            "effective_modulus_Pa": float(self.E[posture]),
+            "modulus_binding": str(self.binding[posture]),
+            "supports": [{"label": s.label, "segment": s.segment, "kind": s.kind,
+                          "force_N": s.force[posture].tolist(),
+                          "moment_Nm": s.moment[posture].tolist(),
+                          "point_m": s.point[posture].tolist(),
+                          "active": bool(s.active[posture])} for s in self.supports],
+            "warnings": [str(w) for w in self.warnings if _posture_of(w) in (None, posture)],
+        }
+
+
+def _posture_of(warning) -> int | None:
+    return getattr(warning, "posture", None)
+
+
+def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
+             supports: Sequence[Support] = (), *, feet_on_floor: bool = True,
+             pressure_model: str = "harsim", dynamic: bool = False, strict: bool = False,
+             modulus: float | None = None) -> Evaluation:
+    """Joint loads and intradiscal pressures of ``subject`` in postures ``q (n, N_DOF)``.
+
+    ``loads`` and ``supports`` act on segments (see :mod:`harsim_opt.loads.model`);
+    ``feet_on_floor`` adds a rigid floor support under each foot. ``modulus`` (Pa) fixes
+    the spine's Young's modulus instead of relaxing it. ``strict`` turns range-of-motion
+    warnings into errors; ``dynamic`` multiplies every load and pressure by 1.2.
+    """
+    sk = subject if isinstance(subject, Skeleton) else build_skeleton(subject)
+    p = pose(sk, q)
+    warnings = list(check_rom(sk, p.q, strict=strict))
+    supports = tuple(supports)
+    for s in supports:
+        segment_index(s.segment)
+    applied = gravity(sk, p) + external(sk, p, tuple(loads))
+    lower = tuple(s for s in supports if LOWER_BODY[SEGMENTS.index(s.segment)])
+    if feet_on_floor:
+        lower += tuple(floor_clamp(f"foot_{side}", sk) for side in SIDES)
+    upper = tuple(s for s in supports if not LOWER_BODY[SEGMENTS.index(s.segment)])
+
+    nodes, axes = spine_geometry(p)
+    spine, relax, upper_results, sacrum = _solve_spine(sk, p, nodes, axes, applied, upper,
+                                                       modulus)
+    lower_results = _solve_lower_body(sk, p, applied, lower, sacrum, nodes[:, 0])
+    results = list(upper_results) + lower_results
+
+    reactions = Wrenches.empty(p.n)
+    for r in results:
+        reactions = reactions + Wrenches(np.array([SEGMENTS.index(r.segment)]),
+                                         r.point[:, None], r.force[:, None], r.moment[:, None])
+    everything = applied + reactions
+    residual = _equilibrium_residual(everything)
+
+    level_loads = -spine.internal_forces()  # action of the part above, local frames
+    joint_loads = np.concatenate([level_loads, _branch_loads(sk, p, everything)], axis=1)
+    joint_loads[..., 0] *= -1.0  # axial reported as compression
+    compression = joint_loads[:, :len(LEVELS), 0]
+    bending = np.linalg.norm(joint_loads[:, :len(LEVELS), 4:6], axis=-1)
+    areas = disc_areas(vertebra_sections(sk.subject).A)
+    idp = intradiscal_pressure(compression, bending, model=pressure_model, areas=areas)
+    if dynamic:
+        joint_loads = joint_loads * DYNAMIC_FACTOR
+        compression, bending = compression * DYNAMIC_FACTOR, bending * DYNAMIC_FACTOR
+        idp = intradiscal_pressure(compression / DYNAMIC_FACTOR, bending / DYNAMIC_FACTOR,
+                                   model=pressure_model, areas=areas, dynamic=True)
+    warnings += _load_warnings(results)
+    for name, arr in (("joint loads", joint_loads), ("IDP", idp)):
+        if not np.all(np.isfinite(arr)):
+            raise NumericalError(f"{name} contain non-finite values")
+    return Evaluation(p.q, joint_loads, idp, compression, bending, tuple(results), relax.E,
+                      relax.binding, tuple(warnings), pressure_model, dynamic, residual)
+
+
+@dataclass(frozen=True)
+class _Fixed:
+    """A fixed-modulus solve dressed like a relaxation result."""
+
+    E: np.ndarray
+    binding: np.ndarray
+    solution: object
+
+
+def _solve_spine(sk, p, nodes, axes, applied: Wrenches, supports, modulus):
+    """Spine FEM with the arm transfer group chosen (and re-chosen) from each arm's net
+    force on the trunk. Returns the solution, relaxation, support results and the wrench
+    the spine puts on the sacrum (global, about node 0)."""
+    sec = vertebra_sections(sk.subject)
+    model = ChainModel(nodes, axes, sec.A, sec.I_sagittal, sec.I_lateral, sec.J)
+    superior = axes[:, VERTEBRAE.index("T1"), 0]
+    seg = np.array([segment_index(s.segment) for s in supports], int)
+    local = support_points(sk, p, supports)
+    arm_force = {side: applied.select(np.isin(np.arange(len(SEGMENTS)), ARM_SEGMENT_IDS[side])
+                                      ).force.sum(axis=1) for side in SIDES}
+    toward = {side: arm_toward_head(arm_force[side], superior) for side in SIDES}
+    for _ in range(_ARM_ITERATIONS):
+        w_loads = spine_weights(applied.segment, toward)
+        f = nodal_wrenches(w_loads, applied.point, applied.force, applied.moment, nodes)
+        fem_supports = [Clamp(0)] + _fem_supports(supports, seg, local, toward, nodes)
+        if modulus is None:
+            relax = relax_modulus(model, f, fem_supports)
+        else:
+            sol = solve_chain(model, modulus, f, fem_supports)
+            relax = _Fixed(np.full(p.n, float(modulus)), np.full(p.n, "fixed"), sol)
+        results = _support_results(supports, relax.solution.support_reactions[1:], local,
+                                   seg)
+        new = {}
+        for side in SIDES:
+            total = arm_force[side].copy()
+            for r, s in zip(results, seg):
+                if s in ARM_SEGMENT_IDS[side]:
+                    total += r.force
+            new[side] = arm_toward_head(total, superior)
+        if all(np.array_equal(new[s], toward[s]) for s in SIDES):
+            break
+        toward = new
+    clamp = relax.solution.support_reactions[0].values  # wrench of the clamp on node 0
+    return relax.solution, relax, tuple(results), -clamp
+
+
+def _fem_supports(supports, seg, points, toward, nodes):
+    """FEM supports for the spine-borne ones: rows coupling each support point to the
+    nodes its segment's loads go to (same weights as the loads)."""
+    out = []
+    if not supports:
+        return out
+    weights = spine_weights(seg, toward)  # (n, k, 25)
+    for i, s in enumerate(supports):
+        used = np.flatnonzero(weights[:, i].any(axis=0))
+        if SEGMENTS[seg[i]].rsplit("_", 1)[0] in ARM_SEGMENTS:
+            used = ARM_NODES  # fixed node list; the weights pick the group per posture
+        w = weights[:, i, used]
+        rows = coupling_rows(points[:, i], s.directions, s.moments, w, nodes[:, used])
+        node = [int(j) for j in used]
+        if s.kind == "rigid":
+            out.append(Rigid(node, rows))
+        elif s.kind == "elastic":
+            out.append(Spring(node, rows, stiffness=s.stiffness))
+        else:
+            out.append(Contact(node, rows, gap=s.gap, stiffness=s.stiffness))
+    return out
+
+
+def _support_results(supports, reactions, points, seg) -> list[SupportResult]:
+    """Row forces back to a force and a moment at each support point."""
+    out = []
+    for i, (s, r) in enumerate(zip(supports, reactions, strict=True)):
+        nd = len(s.directions)
+        force = r.values[:, :nd] @ s.directions
+        moment = r.values[:, nd:] @ s.moments if len(s.moments) else np.zeros_like(force)
+        active = (r.active.any(axis=1) if r.active is not None
+                  else np.ones(len(force), bool))
+        out.append(SupportResult(s.label or f"{s.kind} on {s.segment}", SEGMENTS[seg[i]],
+                                 s.kind, points[:, i], force, moment, active))
+    return out
+
+
+def _solve_lower_body(sk, p, applied: Wrenches, supports, sacrum, s1) -> list[SupportResult]:
+    """Reactions of the supports on pelvis and legs (floor, seat, ...)."""
+    if not supports:
+        return []
+    pos = np.stack([p.frames[:, SEGMENTS.index("pelvis"), :3, 3] if n == "pelvis"
+                    else landmark(sk, p, n) for n in _LOWER_NODES], axis=1)
+    hint = np.tile(np.array([0.0, 1.0, 0.0]), (len(_LOWER_NODES) - 1, 1))
+    hint[3:5] = [1.0, 0.0, 0.0]  # pelvis elements run along y
+    axes = element_axes(pos, hint)
+    area = np.pi * _LIMB_RADIUS ** 2
+    second = np.pi * _LIMB_RADIUS ** 4 / 4
+    model = ChainModel(pos, axes, np.full(8, area), np.full(8, second), np.full(8, second),
+                       np.full(8, 2 * second))
+    lower = applied.select(LOWER_BODY)
+    node_of = np.array([_LOWER_NODE_OF[SEGMENTS[s]] for s in lower.segment], int)
+    w = np.zeros((p.n, len(node_of), len(_LOWER_NODES)))
+    w[:, np.arange(len(node_of)), node_of] = 1.0
+    f = nodal_wrenches(w, lower.point, lower.force, lower.moment, pos)
+    at_pelvis = np.zeros((p.n, 1, len(_LOWER_NODES)))
+    at_pelvis[..., _LOWER_NODE_OF["pelvis"]] = 1.0
+    f += nodal_wrenches(at_pelvis, s1[:, None],
+                        sacrum[:, None, :3], sacrum[:, None, 3:], pos)
+    seg = np.array([segment_index(s.segment) for s in supports], int)
+    points = support_points(sk, p, supports)
+    fem = []
+    for i, s in enumerate(supports):
+        node = _LOWER_NODE_OF[s.segment]
+        rows = coupling_rows(points[:, i], s.directions, s.moments, np.ones((p.n, 1)),
+                             pos[:, [node]])[:, :, 0]
+        kind = {"rigid": Rigid, "elastic": Spring, "contact": Contact}[s.kind]
+        kw = ({"stiffness": s.stiffness} if s.kind == "elastic" else
+              {"gap": s.gap, "stiffness": s.stiffness} if s.kind == "contact" else {})
+        fem.append(kind(node, rows, **kw))
+    sol = solve_chain(model, _LIMB_E, f, fem)
+    return _support_results(supports, sol.support_reactions, points, seg)
+
+
+def _branch_frames(p, seg: int, tip_local: np.ndarray) -> np.ndarray:
+    """Joint frame (n, 3, 3), rows x, y, z, of the joint carrying segment ``seg``."""
+    frame = p.frames[:, seg]
+    x = np.einsum("nij,j->ni", frame[:, :3, :3], tip_local)
+    x /= np.linalg.norm(x, axis=-1, keepdims=True)
+    y = frame[:, :3, 1] - np.einsum("ni,ni->n", frame[:, :3, 1], x)[:, None] * x
+    y /= np.linalg.norm(y, axis=-1, keepdims=True)
+    return np.stack([x, y, np.cross(x, y)], axis=1)
+
+
+def _branch_loads(sk, p, everything: Wrenches) -> np.ndarray:
+    """Loads (n, 19, 6), local frames, of the head joint and the 18 limb joints: the
+    resultant of everything on the part beyond the joint, about the joint centre."""
+    branches = [("head", ("head",))]
+    for side in SIDES:  # joint k of each limb carries segment k and all beyond it
+        for k in range(len(ARM_JOINTS)):
+            branches.append((f"{ARM_SEGMENTS[k]}_{side}",
+                             tuple(f"{a}_{side}" for a in ARM_SEGMENTS[k:])))
+    for side in SIDES:
+        for k in range(len(LEG_JOINTS)):
+            branches.append((f"{LEG_SEGMENTS[k]}_{side}",
+                             tuple(f"{a}_{side}" for a in LEG_SEGMENTS[k:])))
+    out = np.empty((p.n, len(branches), 6))
+    for b, (first, distal) in enumerate(branches):
+        seg = SEGMENTS.index(first)
+        mask = np.isin(np.arange(len(SEGMENTS)), [SEGMENTS.index(d) for d in distal])
+        centre = p.frames[:, seg, :3, 3]
+        force, moment = everything.select(mask).resultant(centre)
+        R = _branch_frames(p, seg, sk.segment_tip_local[seg])
+        out[:, b, :3] = np.einsum("nij,nj->ni", R, force)
+        out[:, b, 3:] = np.einsum("nij,nj->ni", R, moment)
+    return out
+
+
+def _equilibrium_residual(everything: Wrenches) -> np.ndarray:
+    """Relative out-of-balance of all applied loads and support reactions, ``(n,)``."""
+    about = np.zeros((everything.point.shape[0], 3))
+    force, moment = everything.resultant(about)
+    scale = np.abs(everything.force).sum(axis=(1, 2)) + 1e-300
+    return (np.linalg.norm(force, axis=-1) + np.linalg.norm(moment, axis=-1)) / scale
+
+
+def _load_warnings(results) -> list[str]:
+    """Warnings for physically doubtful support forces: a floor pulling a foot down."""
+    out = []
+    for r in results:
+        if r.label.startswith("floor under"):
+            for n in np.flatnonzero(r.force[:, 2] < 0.0):
+                out.append(f"posture {n}: {r.label} pulls the foot down "
+                           f"({r.force[n, 2]:.0f} N): the posture is not balanced")
+    return out
+

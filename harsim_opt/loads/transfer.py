@@ -1,0 +1,87 @@
+"""Carrying loads and supports from segments to the structural nodes.
+
+Rule (seed paper, sec. 5): a vertebra's loads (its trunk slice, anything on it) go to its
+own upper level, the head's to C1 (the C0/C1 node), and an arm's to the first three
+thoracic vertebrae when the arm's net force on the trunk points toward the head, or to
+the last five cervical vertebrae when it points away from it, in equal fractions, each as
+the force plus the torque that reproduces its moment. The direction "toward the head" is
+the superior axis of T1. Pelvis and legs do not load the spine (it is clamped at S1):
+they are carried by the lower-body chain. A support on a segment acts through the same
+equal-weight coupling (its rows interpolate the nodes' rigid motions, RBE3-like), so the
+transfer of loads and of support reactions is the same linear map.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..names import ARM_SEGMENTS, LEG_SEGMENTS, SEGMENTS, SIDES, VERTEBRAE
+
+N_LEVELS = len(VERTEBRAE) + 1
+
+#: Spine nodes receiving arm loads: the upper levels of T1-T3 and of C3-C7.
+THORACIC_GROUP = np.array([VERTEBRAE.index(v) + 1 for v in ("T1", "T2", "T3")])
+CERVICAL_GROUP = np.array([VERTEBRAE.index(v) + 1 for v in ("C3", "C4", "C5", "C6", "C7")])
+ARM_NODES = np.concatenate([THORACIC_GROUP, CERVICAL_GROUP])
+
+ARM_SEGMENT_IDS = {s: np.array([SEGMENTS.index(f"{a}_{s}") for a in ARM_SEGMENTS])
+                   for s in SIDES}
+LOWER_BODY = np.array([name == "pelvis" or name.rsplit("_", 1)[0] in LEG_SEGMENTS
+                       for name in SEGMENTS])
+ON_SPINE = ~LOWER_BODY
+
+
+def arm_toward_head(net_force: np.ndarray, superior: np.ndarray) -> np.ndarray:
+    """True where an arm's net force on the trunk ``(n, 3)`` points toward the head
+    (positive along T1's superior axis ``(n, 3)``)."""
+    return np.einsum("nk,nk->n", net_force, superior) > 0.0
+
+
+def spine_weights(segments: np.ndarray, toward_head: dict[str, np.ndarray]) -> np.ndarray:
+    """Share of each load on each spine node, ``(n, L, 25)``; rows sum to one for loads
+    on spine-borne segments and to zero for pelvis and legs.
+
+    ``segments (L,)`` are segment indices; ``toward_head[side] (n,)`` selects each arm's
+    node group per posture.
+    """
+    n = next(iter(toward_head.values())).shape[0]
+    w = np.zeros((n, len(segments), N_LEVELS))
+    for i, seg in enumerate(segments):
+        name = SEGMENTS[seg]
+        if name in VERTEBRAE:
+            w[:, i, VERTEBRAE.index(name) + 1] = 1.0
+        elif name == "head":
+            w[:, i, -1] = 1.0
+        elif not LOWER_BODY[seg]:
+            up = toward_head[name[-1]][:, None]
+            w[:, i, THORACIC_GROUP] = np.where(up, 1.0 / len(THORACIC_GROUP), 0.0)
+            w[:, i, CERVICAL_GROUP] = np.where(up, 0.0, 1.0 / len(CERVICAL_GROUP))
+    return w
+
+
+def nodal_wrenches(weights: np.ndarray, point: np.ndarray, force: np.ndarray,
+                   moment: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """Nodal forces and moments ``(n, 25, 6)`` (global, N and N·m) equivalent to the
+    weighted wrenches: each node ``j`` gets ``w F`` and ``w (M + (p - x_j) × F)``."""
+    f = np.einsum("nlj,nlk->njk", weights, force)
+    arm = point[:, :, None, :] - nodes[:, None, :, :]  # (n, L, 25, 3)
+    m = np.einsum("nlj,nljk->njk", weights, np.cross(arm, force[:, :, None, :])
+                  + moment[:, :, None, :])
+    return np.concatenate([f, m], axis=-1)
+
+
+def coupling_rows(point: np.ndarray, directions: np.ndarray, moments: np.ndarray,
+                  weights: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """Support rows ``(n, r, k, 6)`` for a point ``(n, 3)`` coupled to ``k`` nodes
+    ``(n, k, 3)`` with weights ``(n, k)``: translation rows ``w [d, (p - x) × d]`` for
+    each world direction ``d`` of ``directions (rd, 3)``, rotation rows ``w [0, e]`` for
+    each axis ``e`` of ``moments (rm, 3)``."""
+    arm = point[:, None, :] - nodes  # (n, k, 3)
+    trans = np.concatenate([np.broadcast_to(directions[None, :, None, :],
+                                            (len(point), len(directions), nodes.shape[1], 3)),
+                            np.cross(arm[:, None], directions[None, :, None, :])], axis=-1)
+    rot = np.concatenate([np.zeros((len(point), len(moments), nodes.shape[1], 3)),
+                          np.broadcast_to(moments[None, :, None, :],
+                                          (len(point), len(moments), nodes.shape[1], 3))],
+                         axis=-1)
+    return np.concatenate([trans, rot], axis=1) * weights[:, None, :, None]

@@ -1,0 +1,344 @@
+"""Scenario files (TOML): a subject, a posture, loads and supports, evaluated once.
+
+Layout (units are in the key names; angles in degrees, lengths in m, forces in N)::
+
+    title = "..."
+    [subject]           # sex + stature_m + mass_kg, or sex + stature/mass percentiles
+    sex = "male"
+    stature_m = 1.68
+    mass_kg = 70
+    age_group = "40-49"
+    [posture]
+    base = "standing"   # standing | sitting | sitting_erect (neutral alignment)
+    spread = "equal"    # how zone angles are spread over a zone's joints: equal | rom
+    spine_deg = { lumbar = [20, 0, 0] }   # [sagittal (+flexion), frontal (+right), axial (+left)]
+    head_deg = [0, 0, 0]
+    joints_deg = { shoulder_flexion_l = 90, elbow_flexion_l = 10 }  # limbs: anatomical
+                                          # angles; spinal DOFs: added to the neutral
+    arm_elevation_deg = { l = 150 }       # with the scapulohumeral rhythm
+    arm_elevation_plane = "abduction"     # or flexion
+    seat_height_m = 0.45                  # sitting: the ischia rest at this height
+    [[load]]            # on any segment; mass_kg adds its weight
+    segment = "hand_l"
+    point = "grip_l"    # a landmark, or point_m = [x, y, z] in the segment frame
+    force_N = [0, 0, -98.1]
+    [[support]]
+    segment = "T8"
+    kind = "contact"    # rigid | elastic | contact
+    point_m = [-0.1, 0, 0]
+    direction = [1, 0, 0]                # contact normal (the way the surface pushes)
+    [options]
+    pressure_model = "harsim"  # harsim | physiological
+    dynamic = false     # x 1.2 for rapid movements
+    strict = false      # range-of-motion violations are errors
+    feet_on_floor = true
+
+Every error names the file, the field (with its line where it can be found), the value
+and what is allowed.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .anthropometry import Subject
+from .body import Skeleton, build_skeleton, ground, set_arm_elevation, set_joints, set_spine_zones
+from .body.skeleton import DOF_INDEX, LEVELS
+from .constants import GRAVITY
+from .errors import HarsimError, InputError
+from .loads.model import PointLoad, Support
+from .pressure import MODELS
+
+_TOP = {"title", "description", "subject", "posture", "load", "support", "options", "task",
+        "workplace"}
+_SUBJECT = {"sex", "stature_m", "mass_kg", "age_group", "stature_percentile",
+            "mass_percentile", "segment_lengths_m", "scale_vertebrae"}
+_POSTURE = {"base", "spread", "spine_deg", "head_deg", "joints_deg", "arm_elevation_deg",
+            "arm_elevation_plane", "seat_height_m", "ground"}
+_LOAD = {"segment", "point", "point_m", "force_N", "moment_Nm", "mass_kg", "label"}
+_SUPPORT = {"segment", "kind", "point", "point_m", "direction", "directions", "moments",
+            "stiffness_N_per_m", "gap_m", "label"}
+_OPTIONS = {"pressure_model", "dynamic", "strict", "feet_on_floor", "modulus_Pa"}
+BASES = ("standing", "sitting", "sitting_erect")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A parsed scenario: everything :func:`harsim_opt.evaluate.evaluate` needs."""
+
+    title: str
+    subject: Subject
+    posture: dict
+    loads: tuple[PointLoad, ...]
+    supports: tuple[Support, ...]
+    options: dict = field(default_factory=dict)
+    task: dict | None = None
+    workplace: dict | None = None
+
+
+class _Reader:
+    """Field access with errors that name the file, the dotted field and its line."""
+
+    def __init__(self, source: str, text: str):
+        self.source, self.text = source, text
+
+    def line(self, dotted: str) -> int | None:
+        key = dotted.rsplit(".", 1)[-1].split("[")[0]
+        for i, ln in enumerate(self.text.splitlines(), 1):
+            if re.match(rf"\s*{re.escape(key)}\s*=", ln) or re.search(
+                    rf"[{{,]\s*{re.escape(key)}\s*=", ln):
+                return i
+        return None
+
+    def fail(self, dotted: str, value, allowed: str):
+        raise InputError(dotted, value, allowed, source=self.source, line=self.line(dotted))
+
+    def keys(self, table: dict, allowed: set, where: str):
+        for k in table:
+            if k not in allowed:
+                self.fail(f"{where}.{k}" if where else k, table[k],
+                          f"unknown key; allowed: {', '.join(sorted(allowed))}")
+
+    def number(self, table, key, where, *, default=None, positive=False):
+        if key not in table:
+            if default is None:
+                self.fail(f"{where}.{key}", None, "is required")
+            return default
+        v = table[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+            self.fail(f"{where}.{key}", v, "must be a number")
+        if positive and v <= 0:
+            self.fail(f"{where}.{key}", v, "must be > 0")
+        return float(v)
+
+    def vector(self, table, key, where, *, length=3, default=None):
+        if key not in table:
+            if default is None:
+                self.fail(f"{where}.{key}", None, "is required")
+            return np.asarray(default, float)
+        v = table[key]
+        if (not isinstance(v, list) or len(v) != length
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+            self.fail(f"{where}.{key}", v, f"must be a list of {length} numbers")
+        return np.asarray(v, float)
+
+    def choice(self, table, key, where, options, default):
+        v = table.get(key, default)
+        if v not in options:
+            self.fail(f"{where}.{key}", v, f"must be one of {', '.join(map(str, options))}")
+        return v
+
+    def boolean(self, table, key, where, default):
+        v = table.get(key, default)
+        if not isinstance(v, bool):
+            self.fail(f"{where}.{key}", v, "must be true or false")
+        return v
+
+    def table(self, data, key, where="", *, required=False):
+        v = data.get(key, None)
+        if v is None:
+            if required:
+                self.fail(f"{where}{key}", None, "is required (a table)")
+            return {}
+        if not isinstance(v, dict):
+            self.fail(f"{where}{key}", v, "must be a table")
+        return v
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file."""
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    return parse_scenario(text, str(path))
+
+
+def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
+    """Parse scenario TOML text; ``source`` names it in error messages."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("TOML", str(exc).split(" (at")[0], "must be valid TOML",
+                         source=source, line=getattr(exc, "lineno", None)) from None
+    r = _Reader(source, text)
+    return scenario_from_dict(data, r)
+
+
+def scenario_from_dict(data: dict, r: _Reader | None = None) -> Scenario:
+    """Validate a scenario given as plain data (e.g. a study's filled-in template)."""
+    r = r or _Reader("<scenario>", "")
+    r.keys(data, _TOP, "")
+    title = data.get("title", "")
+    subject = _subject(r, r.table(data, "subject", required=True))
+    posture = r.table(data, "posture")
+    r.keys(posture, _POSTURE, "posture")
+    _check_posture(r, posture)
+    loads = tuple(_load(r, ld, f"load[{i}]") for i, ld in enumerate(_list(r, data, "load")))
+    supports = tuple(_support(r, s, f"support[{i}]")
+                     for i, s in enumerate(_list(r, data, "support")))
+    opt = r.table(data, "options")
+    r.keys(opt, _OPTIONS, "options")
+    options = {
+        "pressure_model": r.choice(opt, "pressure_model", "options", tuple(MODELS), "harsim"),
+        "dynamic": r.boolean(opt, "dynamic", "options", False),
+        "strict": r.boolean(opt, "strict", "options", False),
+        "feet_on_floor": r.boolean(opt, "feet_on_floor", "options", True),
+        "modulus": (r.number(opt, "modulus_Pa", "options", positive=True)
+                    if "modulus_Pa" in opt else None),
+    }
+    return Scenario(str(title), subject, posture, loads, supports, options,
+                    data.get("task"), data.get("workplace"))
+
+
+def _list(r: _Reader, data: dict, key: str) -> list:
+    v = data.get(key, [])
+    if not isinstance(v, list) or not all(isinstance(x, dict) for x in v):
+        r.fail(key, v, f"must be an array of tables ([[{key}]])")
+    return v
+
+
+def _subject(r: _Reader, t: dict) -> Subject:
+    r.keys(t, _SUBJECT, "subject")
+    try:
+        if "stature_m" in t or "mass_kg" in t:
+            return Subject(t.get("sex"), r.number(t, "stature_m", "subject"),
+                           r.number(t, "mass_kg", "subject"),
+                           age_group=t.get("age_group", "20+"),
+                           segment_lengths=t.get("segment_lengths_m"),
+                           scale_vertebrae=t.get("scale_vertebrae", False))
+        return Subject.from_percentiles(
+            t.get("sex"), r.number(t, "stature_percentile", "subject", default=50.0),
+            r.number(t, "mass_percentile", "subject", default=50.0),
+            t.get("age_group", "20+"), segment_lengths=t.get("segment_lengths_m"),
+            scale_vertebrae=t.get("scale_vertebrae", False))
+    except InputError as exc:
+        if exc.source:
+            raise
+        field_name = exc.field if exc.field.startswith("subject") else f"subject.{exc.field}"
+        raise InputError(field_name, exc.value, exc.allowed, source=r.source,
+                         line=r.line(field_name)) from None
+
+
+def _check_posture(r: _Reader, t: dict) -> None:
+    r.choice(t, "base", "posture", BASES, "standing")
+    r.choice(t, "spread", "posture", ("equal", "rom"), "equal")
+    r.choice(t, "arm_elevation_plane", "posture", ("abduction", "flexion"), "abduction")
+    spine = t.get("spine_deg", {})
+    if not isinstance(spine, dict):
+        r.fail("posture.spine_deg", spine, "must be a table of zones")
+    for zone in spine:
+        if zone not in ("lumbar", "thoracic", "cervical"):
+            r.fail(f"posture.spine_deg.{zone}", spine[zone],
+                   "unknown zone; allowed: lumbar, thoracic, cervical")
+        r.vector(spine, zone, "posture.spine_deg")
+    if "head_deg" in t:
+        r.vector(t, "head_deg", "posture")
+    joints = t.get("joints_deg", {})
+    if not isinstance(joints, dict):
+        r.fail("posture.joints_deg", joints, "must be a table of joint angles")
+    for name, v in joints.items():
+        if name not in DOF_INDEX or name.startswith("base_"):
+            r.fail(f"posture.joints_deg.{name}", v,
+                   "unknown joint; use a DOF name such as shoulder_flexion_l or L4/L5_flexion")
+        r.number(joints, name, "posture.joints_deg")
+    elev = t.get("arm_elevation_deg", {})
+    if not isinstance(elev, dict) or any(k not in ("l", "r") for k in elev):
+        r.fail("posture.arm_elevation_deg", elev, "must be a table with keys l and/or r")
+    for side in elev:
+        r.number(elev, side, "posture.arm_elevation_deg")
+    if "seat_height_m" in t:
+        r.number(t, "seat_height_m", "posture", positive=True)
+    r.boolean(t, "ground", "posture", True)
+
+
+def _point(r: _Reader, t: dict, where: str):
+    if "point" in t and "point_m" in t:
+        r.fail(f"{where}.point", t["point"], "give either point (a landmark) or point_m")
+    if "point" in t:
+        if not isinstance(t["point"], str):
+            r.fail(f"{where}.point", t["point"], "must be a landmark name (or use point_m)")
+        return t["point"]
+    return r.vector(t, "point_m", where, default=[0.0, 0.0, 0.0])
+
+
+def _wrap(r: _Reader, where: str, make):
+    """Re-raise a loads/supports validation error with the file and the field."""
+    try:
+        return make()
+    except InputError as exc:
+        field_name = f"{where}.{exc.field.split('.', 1)[-1]}"
+        raise InputError(field_name, exc.value, exc.allowed, source=r.source,
+                         line=r.line(field_name)) from None
+
+
+def _load(r: _Reader, t: dict, where: str) -> PointLoad:
+    r.keys(t, _LOAD, where)
+    force = r.vector(t, "force_N", where, default=[0.0, 0.0, 0.0])
+    if "mass_kg" in t:
+        force = force + np.array([0.0, 0.0, -GRAVITY * r.number(t, "mass_kg", where,
+                                                                positive=True)])
+    return _wrap(r, where, lambda: PointLoad(
+        t.get("segment"), force, _point(r, t, where),
+        r.vector(t, "moment_Nm", where, default=[0.0, 0.0, 0.0]), str(t.get("label", ""))))
+
+
+def _support(r: _Reader, t: dict, where: str) -> Support:
+    r.keys(t, _SUPPORT, where)
+    if "direction" in t:
+        directions = [r.vector(t, "direction", where)]
+    elif "directions" in t:
+        v = t["directions"]
+        if not isinstance(v, list) or not v:
+            r.fail(f"{where}.directions", v, "must be a list of 3-vectors")
+        directions = [r.vector({"d": d}, "d", f"{where}.directions") for d in v]
+    else:
+        r.fail(f"{where}.direction", None, "is required (or directions)")
+    moments = [r.vector({"m": m}, "m", f"{where}.moments") for m in t.get("moments", [])]
+    stiffness = (r.number(t, "stiffness_N_per_m", where, positive=True)
+                 if "stiffness_N_per_m" in t else None)
+    return _wrap(r, where, lambda: Support(
+        t.get("segment"), t.get("kind"), np.array(directions), _point(r, t, where),
+        np.array(moments).reshape(-1, 3), stiffness,
+        r.number(t, "gap_m", where, default=0.0), str(t.get("label", ""))))
+
+
+def scenario_posture(skeleton: Skeleton, posture: dict) -> np.ndarray:
+    """The posture vector (N_DOF,) a scenario's ``[posture]`` table describes."""
+    base = posture.get("base", "standing")
+    q = skeleton.neutral[base].copy()
+    zones = {z: np.radians(v) for z, v in posture.get("spine_deg", {}).items()}
+    q = set_spine_zones(q, zones, posture.get("spread", "equal"))
+    head = np.radians(posture.get("head_deg", [0.0, 0.0, 0.0]))
+    for a, axis in enumerate(("flexion", "lateral_bending", "axial_rotation")):
+        q[DOF_INDEX[f"{LEVELS[-1]}_{axis}"]] += head[a]
+    for side, angle in posture.get("arm_elevation_deg", {}).items():
+        q = set_arm_elevation(q, side, np.radians(angle),
+                              posture.get("arm_elevation_plane", "abduction"))
+    # limb angles are anatomical (zero = anatomical position); spinal ones add to neutral
+    joints = {k: np.radians(v) + (0.0 if k.endswith(("_l", "_r"))
+                                  else skeleton.neutral[base][DOF_INDEX[k]])
+              for k, v in posture.get("joints_deg", {}).items()}
+    q = set_joints(q, joints)
+    if posture.get("ground", True):
+        q = ground(skeleton, q, sitting_height=posture.get("seat_height_m")
+                   if base.startswith("sitting") else None)
+    return q
+
+
+def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None):
+    """Evaluate a scenario with explicit angles; returns ``(Evaluation, q)``."""
+    from .evaluate import evaluate
+
+    if scenario.task is not None:
+        raise HarsimError("task-driven scenarios need harsim_opt.posture (not available)")
+    sk = skeleton or build_skeleton(scenario.subject)
+    q = scenario_posture(sk, scenario.posture)
+    opt = scenario.options
+    ev = evaluate(sk, q, scenario.loads, scenario.supports, feet_on_floor=opt["feet_on_floor"],
+                  pressure_model=opt["pressure_model"], dynamic=opt["dynamic"],
+                  strict=opt["strict"], modulus=opt["modulus"])
+    return ev, q
