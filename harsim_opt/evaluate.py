@@ -40,7 +40,7 @@ from .anthropometry import Subject, vertebra_sections
 from .body import Skeleton, build_skeleton, check_rom, landmark, pose, spine_geometry
 from .body.kinematics import segment_index
 from .constants import DYNAMIC_FACTOR
-from .errors import NumericalError
+from .errors import NumericalError, StructureError
 from .fem import ChainModel, Clamp, Contact, Rigid, Spring, element_axes, relax_modulus, solve_chain
 from .loads.applied import Wrenches, external, gravity, support_points
 from .loads.model import PointLoad, Support, floor_clamp
@@ -192,6 +192,9 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     lower = tuple(s for s in supports if LOWER_BODY[SEGMENTS.index(s.segment)])
     if feet_on_floor:
         lower += tuple(floor_clamp(f"foot_{side}", sk) for side in SIDES)
+    if not lower:
+        raise StructureError("the body is not supported: put the feet on the floor or add a "
+                             "support on the pelvis or the legs (a seat)")
     upper = tuple(s for s in supports if not LOWER_BODY[SEGMENTS.index(s.segment)])
 
     nodes, axes = spine_geometry(p)
@@ -312,8 +315,6 @@ def _support_results(supports, reactions, points, seg) -> list[SupportResult]:
 
 def _solve_lower_body(sk, p, applied: Wrenches, supports, sacrum, s1) -> list[SupportResult]:
     """Reactions of the supports on pelvis and legs (floor, seat, ...)."""
-    if not supports:
-        return []
     pos = np.stack([p.frames[:, SEGMENTS.index("pelvis"), :3, 3] if n == "pelvis"
                     else landmark(sk, p, n) for n in _LOWER_NODES], axis=1)
     hint = np.tile(np.array([0.0, 1.0, 0.0]), (len(_LOWER_NODES) - 1, 1))

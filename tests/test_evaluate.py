@@ -1,0 +1,167 @@
+"""The evaluator: equilibrium, statics, modulus independence, supports, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from harsim_opt.anthropometry import Subject
+from harsim_opt.body import DOF_INDEX, N_DOF, build_skeleton
+from harsim_opt.constants import GRAVITY
+from harsim_opt.errors import InputError, StructureError
+from harsim_opt.evaluate import COMPONENTS, evaluate
+from harsim_opt.loads.model import PointLoad, Support
+from harsim_opt.loads.transfer import LOWER_BODY
+from harsim_opt.names import JOINTS, LEVELS, SEGMENTS, VERTEBRAE
+
+SK = build_skeleton(Subject("male", 1.68, 70, age_group="40-49"))
+UPPER = [s for i, s in enumerate(SEGMENTS) if not LOWER_BODY[i]]
+
+
+def postures(n, seed, scale=0.15):
+    rng = np.random.default_rng(seed)
+    q = np.repeat(SK.neutral["standing"][None], n, axis=0)
+    q[:, 6:] += rng.uniform(-scale, scale, size=(n, N_DOF - 6))
+    return q
+
+
+def random_loads(rng, k):
+    return [PointLoad(str(rng.choice(SEGMENTS)), rng.normal(0, 50, 3), rng.normal(0, 0.05, 3),
+                      rng.normal(0, 5, 3)) for _ in range(k)]
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_equilibrium_random_postures_loads_supports(seed):
+    rng = np.random.default_rng(seed)
+    q = postures(3, seed)
+    supports = [
+        Support("T8", "contact", [[1.0, 0.0, 0.0]], point=[-0.12, 0, 0]),
+        Support("head", "elastic", np.eye(3)[:2], stiffness=float(rng.uniform(1e3, 1e5))),
+        Support(str(rng.choice(["forearm_l", "hand_r", "T2"])), "rigid",
+                [rng.normal(size=3)], point=rng.normal(0, 0.05, 3)),
+    ]
+    ev = evaluate(SK, q, random_loads(rng, 3), supports)
+    assert np.all(ev.equilibrium_residual < 1e-9)
+
+
+def _local(R, v):
+    return np.einsum("nij,nj->ni", R, v)
+
+
+def test_internal_forces_equal_statics_sum():
+    """Without supports on the trunk, every level below the arms' transfer nodes carries
+    exactly the resultant of all upper-body loads, moments about the level."""
+    from harsim_opt.body import pose, spine_geometry
+
+    rng = np.random.default_rng(3)
+    q = postures(4, 11)
+    loads = [ld for ld in random_loads(rng, 12) if not LOWER_BODY[SEGMENTS.index(ld.segment)]
+             and ld.segment not in VERTEBRAE]
+    ev = evaluate(SK, q, loads)
+    p = pose(SK, q)
+    nodes, axes = spine_geometry(p)
+    weight = np.zeros(p.com.shape)
+    weight[..., 2] = -GRAVITY * SK.mass
+    for k in range(LEVELS.index("T4/T5") + 1):
+        below = [SEGMENTS.index(v) for v in VERTEBRAE[:k]]
+        upper = ~LOWER_BODY & ~np.isin(np.arange(len(SEGMENTS)), below)
+        about = nodes[:, k]
+        force = weight[:, upper].sum(axis=1)
+        moment = np.cross(p.com[:, upper] - about[:, None], weight[:, upper]).sum(axis=1)
+        for ld in loads:
+            seg = SEGMENTS.index(ld.segment)
+            point = p.frames[:, seg, :3, :3] @ ld.point + p.frames[:, seg, :3, 3]
+            force = force + ld.force
+            moment = moment + np.cross(point - about, ld.force) + ld.moment
+        f, m = _local(axes[:, k], force), _local(axes[:, k], moment)
+        f[:, 0] *= -1  # compression positive
+        got = ev.loads[:, k]
+        scale = np.abs(force).max() + np.abs(moment).max()
+        assert np.max(np.abs(got[:, :3] - f)) < 1e-9 * scale
+        assert np.max(np.abs(got[:, 3:] - m)) < 1e-9 * scale
+
+
+def test_internal_forces_do_not_depend_on_modulus():
+    q = postures(3, 5)
+    loads = [PointLoad("hand_l", [0, 0, -100.0], "grip_l")]
+    a = evaluate(SK, q, loads, modulus=1e9)
+    b = evaluate(SK, q, loads, modulus=1e6)
+    assert np.max(np.abs(a.loads - b.loads)) < 1e-9 * np.abs(a.loads).max()
+    relaxed = evaluate(SK, q, loads)
+    assert np.max(np.abs(relaxed.loads - a.loads)) < 1e-9 * np.abs(a.loads).max()
+
+
+def _reclined():
+    q = SK.neutral["sitting"].copy()
+    q[DOF_INDEX["base_pitch"]] -= np.radians(15)  # lean back
+    return q
+
+
+BACKREST = Support("T8", "contact", [[np.cos(np.radians(15)), 0, np.sin(np.radians(15))]],
+                   point=[-0.12, 0, 0], label="backrest")
+SEAT = [Support("pelvis", "contact", [[0, 0, 1.0]], point="seat_l"),
+        Support("pelvis", "contact", [[0, 0, 1.0]], point="seat_r")]
+
+
+def test_backrest_pressed_carries_force_and_lowers_lumbar_idp():
+    q = _reclined()
+    with_back = evaluate(SK, q, (), [BACKREST] + SEAT)
+    without = evaluate(SK, q, (), SEAT)
+    back = with_back.supports[0]
+    assert back.label == "backrest" and back.active[0]
+    assert back.force[0] @ BACKREST.directions[0] > 1.0  # pushes, in newtons
+    k = LEVELS.index("L4/L5")
+    assert with_back.idp[0, k] < without.idp[0, k]
+
+
+def test_contact_pressed_carries_force_and_one_pulled_carries_none():
+    """Bent forward, the head sinks under gravity: a pad under it is pressed, a pad
+    above it would have to pull and stays open."""
+    from harsim_opt.body import set_spine_zones
+
+    q = set_spine_zones(SK.neutral["standing"], {"lumbar": (np.radians(30), 0, 0)})
+    below = Support("head", "contact", [[0, 0, 1.0]], label="pad below")
+    above = Support("head", "contact", [[0, 0, -1.0]], label="pad above")
+    free = evaluate(SK, q)
+    pressed = evaluate(SK, q, (), [below])
+    pulled = evaluate(SK, q, (), [above])
+    assert pressed.supports[0].active[0] and pressed.supports[0].force[0, 2] > 1.0
+    assert not pulled.supports[0].active[0]
+    assert np.allclose(pulled.supports[0].force[0], 0.0, atol=1e-9)
+    assert np.allclose(pulled.loads, free.loads, atol=1e-8)
+
+
+def test_table_and_dict_fields():
+    ev = evaluate(SK, SK.neutral["standing"], [PointLoad("hand_r", [0, 0, -50.0], "grip_r")])
+    df = ev.table()
+    assert list(df.joint) == list(JOINTS) and len(df) >= 43
+    assert df[df.spinal].idp_MPa.notna().all()
+    d = ev.to_dict()
+    assert {"joint", *COMPONENTS} <= set(d["joints"][0]) and "idp_MPa" in d["joints"][0]
+    assert "idp_MPa" not in d["joints"][-1]
+    for arr in (ev.loads, ev.idp):
+        assert np.all(np.isfinite(arr))
+
+
+def test_dynamic_factor_scales_loads_and_pressure():
+    q = postures(1, 2)
+    a = evaluate(SK, q)
+    b = evaluate(SK, q, dynamic=True)
+    assert np.allclose(b.loads, 1.2 * a.loads) and np.allclose(b.idp, 1.2 * a.idp)
+
+
+def test_bad_input():
+    with pytest.raises(InputError, match="load.segment = 'wing'"):
+        PointLoad("wing", [0, 0, -1.0])
+    with pytest.raises(InputError, match="support.kind"):
+        Support("T8", "glue", [[1, 0, 0]])
+    with pytest.raises(InputError, match="force"):
+        PointLoad("head", [0, np.nan, 0])
+    with pytest.raises(StructureError, match="not supported"):
+        evaluate(SK, SK.neutral["standing"], feet_on_floor=False)
+    lone = Support("pelvis", "contact", [[0, 0, 1.0]], point="seat_l")
+    with pytest.raises(StructureError):
+        evaluate(SK, SK.neutral["sitting"], (), [lone], feet_on_floor=False)
