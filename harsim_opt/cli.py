@@ -80,8 +80,8 @@ def _cmd_evaluate(args) -> int:
 
     scenario = load_scenario(args.scenario)
     if args.pressure_model:
-        from .pressure import MODELS
         from .errors import InputError
+        from .pressure import MODELS
 
         if args.pressure_model not in MODELS:
             raise InputError("--pressure-model", args.pressure_model,

@@ -53,8 +53,17 @@ from .loads.transfer import (
     nodal_wrenches,
     spine_weights,
 )
-from .names import ARM_JOINTS, ARM_SEGMENTS, JOINTS, LEG_JOINTS, LEG_SEGMENTS, LEVELS, SIDES
-from .names import SEGMENTS, VERTEBRAE
+from .names import (
+    ARM_JOINTS,
+    ARM_SEGMENTS,
+    JOINTS,
+    LEG_JOINTS,
+    LEG_SEGMENTS,
+    LEVELS,
+    SEGMENTS,
+    SIDES,
+    VERTEBRAE,
+)
 from .pressure import disc_areas, intradiscal_pressure
 
 #: Wrench components reported per joint (local frame, see the module docstring).

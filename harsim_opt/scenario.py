@@ -157,13 +157,19 @@ def load_scenario(path: str | Path) -> Scenario:
     return parse_scenario(text, str(path))
 
 
+def read_toml(text: str, source: str) -> dict:
+    """Parse TOML text; a syntax error becomes an InputError naming the file and line."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        match = re.search(r"\(at line (\d+)", str(exc))
+        raise InputError("TOML", str(exc).split(" (at")[0], "must be valid TOML",
+                         source=source, line=int(match.group(1)) if match else None) from None
+
+
 def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
     """Parse scenario TOML text; ``source`` names it in error messages."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError("TOML", str(exc).split(" (at")[0], "must be valid TOML",
-                         source=source, line=getattr(exc, "lineno", None)) from None
+    data = read_toml(text, source)
     r = _Reader(source, text)
     return scenario_from_dict(data, r)
 

@@ -309,7 +309,8 @@ def test_inertial_length_follows_override():
     base = segment_inertial(Subject("male", 1.8, 80))
     own = segment_inertial(Subject("male", 1.8, 80, segment_lengths={"shank": 0.5}))
     k = IDX["shank_r"]
-    assert own.ref_length_m[k] == pytest.approx(base.ref_length_m[k] * 0.5 / ((0.2780 - 0.039) * 1.8))
+    shank = (0.2780 - 0.039) * 1.8
+    assert own.ref_length_m[k] == pytest.approx(base.ref_length_m[k] * 0.5 / shank)
     assert own.ref_length_m[IDX["thigh_r"]] == base.ref_length_m[IDX["thigh_r"]]
 
 

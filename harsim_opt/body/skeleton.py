@@ -15,10 +15,10 @@ Degrees of freedom (``DOF_NAMES``), angles in rad, positive as named:
   joint below each vertebra): ``flexion`` (about the vertebra's y axis: forward bending),
   ``lateral_bending`` (about x: to the right), ``axial_rotation`` (about z: to the left).
 * 78-80: the head joint C0/C1, the same three axes.
-* per arm, left then right (10 each): ``sternoclavicular_elevation``, ``sternoclavicular_protraction``,
-  ``scapular_upward_rotation``, ``shoulder_flexion``, ``shoulder_abduction``,
-  ``shoulder_rotation`` (internal), ``elbow_flexion``, ``forearm_pronation``,
-  ``wrist_flexion`` (palmar), ``wrist_deviation`` (ulnar).
+* per arm, left then right (10 each): ``sternoclavicular_elevation``,
+  ``sternoclavicular_protraction``, ``scapular_upward_rotation``, ``shoulder_flexion``,
+  ``shoulder_abduction``, ``shoulder_rotation`` (internal), ``elbow_flexion``,
+  ``forearm_pronation``, ``wrist_flexion`` (palmar), ``wrist_deviation`` (ulnar).
 * per leg, left then right (7 each): ``hip_flexion``, ``hip_abduction``, ``hip_rotation``
   (internal), ``knee_flexion``, ``ankle_dorsiflexion``, ``ankle_inversion``, ``mtp_flexion``.
 
@@ -40,9 +40,10 @@ from .dh import DHTree, JointAxis, ancestors, build_tree, forward
 _X, _Y, _Z = np.eye(3)
 
 BASE_DOFS = ("base_x", "base_y", "base_z", "base_yaw", "base_pitch", "base_roll")
-ARM_DOFS = ("sternoclavicular_elevation", "sternoclavicular_protraction", "scapular_upward_rotation", "shoulder_flexion",
-            "shoulder_abduction", "shoulder_rotation", "elbow_flexion", "forearm_pronation",
-            "wrist_flexion", "wrist_deviation")
+ARM_DOFS = ("sternoclavicular_elevation", "sternoclavicular_protraction",
+            "scapular_upward_rotation", "shoulder_flexion", "shoulder_abduction",
+            "shoulder_rotation", "elbow_flexion", "forearm_pronation", "wrist_flexion",
+            "wrist_deviation")
 LEG_DOFS = ("hip_flexion", "hip_abduction", "hip_rotation", "knee_flexion",
             "ankle_dorsiflexion", "ankle_inversion", "mtp_flexion")
 

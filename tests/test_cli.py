@@ -1,0 +1,99 @@
+"""The harsim-opt command: subject and evaluate, good and bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from harsim_opt.cli import main
+
+ROOT = Path(__file__).parents[1]
+CASE2 = ROOT / "studies" / "scenarios" / "wilke_case2_crate_60cm.toml"
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_help_for_every_command(capsys):
+    from harsim_opt.cli import COMMANDS
+
+    for name in COMMANDS:
+        with pytest.raises(SystemExit) as exc:
+            main([name, "--help"])
+        assert exc.value.code == 0
+        assert "usage" in capsys.readouterr().out
+
+
+def test_subject_text_and_json(capsys):
+    code, out, _ = run(capsys, "subject", "--sex", "female", "--stature-percentile", "5")
+    assert code == 0 and "female P5" in out and "segment" in out
+    code, out, _ = run(capsys, "subject", "--sex", "male", "--stature-percentile", "95",
+                       "--mass-percentile", "50", "--age-group", "40-49", "--json")
+    info = json.loads(out)
+    assert code == 0 and 1.8 < info["stature_m"] < 2.0 and info["mass_kg"] > 60
+    assert len(info["segments"]) >= 38
+    assert {"name", "length_m", "mass_kg"} <= set(info["segments"][0])
+    assert abs(sum(s["mass_kg"] for s in info["segments"]) - info["mass_kg"]) < 1e-9
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--sex", "robot"], "sex"),
+    (["--sex", "female", "--stature-percentile", "120"], "stature_percentile"),
+    (["--sex", "female", "--age-group", "10-19"], "age_group"),
+    (["--sex", "male", "--stature", "-1.7"], "stature"),
+    (["--sex", "male", "--mass", "0"], "mass"),
+])
+def test_subject_bad_values_exit_2_with_one_line(capsys, argv, needle):
+    code, out, err = run(capsys, "subject", *argv)
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and needle in err and "Traceback" not in err
+
+
+def test_evaluate_json(capsys):
+    code, out, _ = run(capsys, "evaluate", str(CASE2), "--json")
+    data = json.loads(out)
+    assert code == 0 and len(data["joints"]) >= 43
+    keys = {"joint", "axial_N", "shear_y_N", "shear_z_N", "torsion_Nm", "moment_y_Nm",
+            "moment_z_Nm"}
+    assert all(keys <= set(j) for j in data["joints"])
+    spinal = [j for j in data["joints"] if "/" in j["joint"]]
+    assert len(spinal) == 25 and all("idp_MPa" in j for j in spinal)
+
+
+def test_evaluate_text(capsys):
+    code, out, _ = run(capsys, "evaluate", str(CASE2))
+    assert code == 0 and "L4/L5" in out and "IDP" in out and "peak IDP" in out
+
+
+@pytest.mark.parametrize("text,needles", [
+    ("[subject]\nsex = 'male'\nstature_m = 'tall'\nmass_kg = 70\n",
+     ["subject.stature_m", "'tall'", "line 3", "number"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\nshoe_size = 44\n",
+     ["subject.shoe_size", "unknown key", "line 5"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[load]]\nsegment = 'wing'\n"
+     "force_N = [0, 0, -10]\n", ["load[0].segment", "'wing'", "line 6"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[posture]\n"
+     "joints_deg = { knee_bend = 10 }\n", ["posture.joints_deg.knee_bend"]),
+    ("[subject\nsex = 'male'\n", ["TOML", "line 1"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[options]\n"
+     "pressure_model = 'guess'\n", ["options.pressure_model", "harsim"]),
+])
+def test_evaluate_bad_scenarios_exit_2(capsys, tmp_path, text, needles):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    code, out, err = run(capsys, "evaluate", str(path))
+    assert code == 2 and out == "" and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert str(path) in err
+    for needle in needles:
+        assert needle in err, (needle, err)
+
+
+def test_evaluate_missing_file(capsys, tmp_path):
+    code, _, err = run(capsys, "evaluate", str(tmp_path / "nope.toml"))
+    assert code == 2 and "nope.toml" in err
