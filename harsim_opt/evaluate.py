@@ -231,7 +231,7 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
         compression, bending = compression * DYNAMIC_FACTOR, bending * DYNAMIC_FACTOR
         idp = intradiscal_pressure(compression / DYNAMIC_FACTOR, bending / DYNAMIC_FACTOR,
                                    model=pressure_model, areas=areas, dynamic=True)
-    warnings += _load_warnings(results)
+    warnings += _balance_warnings(sk, p, results)
     for name, arr in (("joint loads", joint_loads), ("IDP", idp)):
         if not np.all(np.isfinite(arr)):
             raise NumericalError(f"{name} contain non-finite values")
@@ -399,13 +399,34 @@ def _equilibrium_residual(everything: Wrenches) -> np.ndarray:
     return (np.linalg.norm(force, axis=-1) + np.linalg.norm(moment, axis=-1)) / scale
 
 
-def _load_warnings(results) -> list[str]:
-    """Warnings for physically doubtful support forces: a floor pulling a foot down."""
+def _balance_warnings(sk, p, results) -> list[str]:
+    """Warnings where a floor support under a foot does what a floor cannot: pull the foot
+    down, or hold it with its centre of pressure outside the sole (heel-toe, foot
+    breadth): the posture is then not balanced on its feet."""
+    from .anthropometry import dimensions
+
+    breadth = dimensions(sk.subject).foot_breadth
     out = []
     for r in results:
-        if r.label.startswith("floor under"):
-            for n in np.flatnonzero(r.force[:, 2] < 0.0):
-                out.append(f"posture {n}: {r.label} pulls the foot down "
-                           f"({r.force[n, 2]:.0f} N): the posture is not balanced")
+        if not r.label.startswith("floor under"):
+            continue
+        side = r.segment[-1]
+        heel, toe = landmark(sk, p, f"heel_{side}"), landmark(sk, p, f"toe_{side}")
+        fz = r.force[:, 2]
+        safe = np.where(np.abs(fz) > 1e-9, fz, 1.0)
+        cop = r.point[:, :2] + np.stack([-r.moment[:, 1], r.moment[:, 0]], axis=-1) / safe[:, None]
+        axis = toe[:, :2] - heel[:, :2]
+        length = np.linalg.norm(axis, axis=-1)
+        u = axis / length[:, None]
+        rel = cop - heel[:, :2]
+        along = np.einsum("ni,ni->n", rel, u)
+        across = rel[:, 0] * u[:, 1] - rel[:, 1] * u[:, 0]
+        for n in range(p.n):
+            if fz[n] < 0.0:
+                out.append(f"posture {n}: {r.label} pulls the foot down ({fz[n]:.0f} N): "
+                           "the posture is not balanced")
+            elif along[n] < 0 or along[n] > length[n] or abs(across[n]) > breadth / 2:
+                out.append(f"posture {n}: {r.label}: centre of pressure outside the sole "
+                           f"({100 * along[n]:.0f} cm from the heel along the foot, "
+                           f"{100 * across[n]:.0f} cm across): the posture is not balanced")
     return out
-
