@@ -165,3 +165,41 @@ def test_bad_input():
     lone = Support("pelvis", "contact", [[0, 0, 1.0]], point="seat_l")
     with pytest.raises(StructureError):
         evaluate(SK, SK.neutral["sitting"], (), [lone], feet_on_floor=False)
+
+
+def test_limb_joint_loads_equal_the_frame_method():
+    """An arm modelled as a frame chain clamped at the sternoclavicular joint (the same
+    element as the spine) carries at each joint what the evaluator reports."""
+    from harsim_opt.body import landmark, pose
+    from harsim_opt.fem import ChainModel, Clamp, element_axes, solve_chain
+    from harsim_opt.loads.applied import external, gravity
+    from harsim_opt.loads.transfer import nodal_wrenches
+    from harsim_opt.names import ARM_SEGMENTS
+
+    q = postures(2, 4, scale=0.4)
+    loads = [PointLoad("hand_l", [10.0, -20.0, -80.0], "grip_l", [1.0, 0.5, -2.0])]
+    ev = evaluate(SK, q, loads)
+    p = pose(SK, q)
+    segs = [SEGMENTS.index(f"{a}_l") for a in ARM_SEGMENTS]
+    nodes = np.concatenate([p.frames[:, segs][..., :3, 3],
+                            landmark(SK, p, "fingertip_l")[:, None]], axis=1)
+    axes = element_axes(nodes, [0.3, 0.2, 1.0])
+    model = ChainModel(nodes, axes, np.full(5, 1e-4), np.full(5, 1e-8), np.full(5, 1e-8),
+                       np.full(5, 2e-8))
+    applied = gravity(SK, p) + external(SK, p, loads)
+    on_arm = np.isin(applied.segment, segs)
+    w = np.zeros((p.n, on_arm.sum(), 6))
+    # each segment's loads on its distal node, so that joint k carries segment k onward
+    w[:, np.arange(on_arm.sum()), [segs.index(s) + 1 for s in applied.segment[on_arm]]] = 1.0
+    f = nodal_wrenches(w, applied.point[:, on_arm], applied.force[:, on_arm],
+                       applied.moment[:, on_arm], nodes)
+    sol = solve_chain(model, 1e9, f, [Clamp(0)])
+    first = JOINTS.index("sternoclavicular_l")
+    for k in range(5):
+        f_world = -np.einsum("nji,nj->ni", axes[:, k], sol.internal_forces()[:, k, :3])
+        m_world = -np.einsum("nji,nj->ni", axes[:, k], sol.internal_forces()[:, k, 3:])
+        force = np.linalg.norm(f_world, axis=-1)
+        moment = np.linalg.norm(m_world, axis=-1)
+        ours = ev.loads[:, first + k]
+        assert np.allclose(np.linalg.norm(ours[:, :3], axis=-1), force, rtol=1e-9)
+        assert np.allclose(np.linalg.norm(ours[:, 3:], axis=-1), moment, rtol=1e-9)
