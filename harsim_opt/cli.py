@@ -101,6 +101,25 @@ def _cmd_evaluate(args) -> int:
 _cmd_evaluate.configure = _add_evaluate
 
 
+def _add_bench(p: argparse.ArgumentParser) -> None:
+    from .bench import SUITES
+
+    p.add_argument("suites", nargs="*", choices=[[]] + list(SUITES), metavar="SUITE",
+                   help=f"which benchmarks to run: {', '.join(SUITES)} (default all)")
+    p.add_argument("--quick", action="store_true", help="small sizes, a few seconds")
+
+
+@command("bench", "speed benchmarks (wall times on this machine)")
+def _cmd_bench(args) -> int:
+    from .bench import run
+
+    run(args.suites or None, quick=args.quick)
+    return 0
+
+
+_cmd_bench.configure = _add_bench
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="harsim-opt",
