@@ -120,6 +120,28 @@ def _cmd_bench(args) -> int:
 _cmd_bench.configure = _add_bench
 
 
+def _add_validate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cases", default="studies/validation",
+                   help="folder of validation case files (default studies/validation)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    p.add_argument("--report", metavar="PATH", help="also write the comparison as a page")
+
+
+@command("validate", "rerun the in-vivo validation: L4/L5 IDP of ten activities, thoracic case")
+def _cmd_validate(args) -> int:
+    from .validation.report import format_validation, write_validation_report
+    from .validation.run import run_validation
+
+    result = run_validation(args.cases)
+    if args.report:
+        write_validation_report(result, args.report)
+    print(json.dumps(result.to_dict(), indent=2) if args.json else format_validation(result))
+    return 0
+
+
+_cmd_validate.configure = _add_validate
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="harsim-opt",

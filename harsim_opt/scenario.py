@@ -12,6 +12,8 @@ Layout (units are in the key names; angles in degrees, lengths in m, forces in N
     base = "standing"   # standing | sitting | sitting_erect (neutral alignment)
     spread = "equal"    # how zone angles are spread over a zone's joints: equal | rom
     spine_deg = { lumbar = [20, 0, 0] }   # [sagittal (+flexion), frontal (+right), axial (+left)]
+    pelvis_tilt_deg = 30                  # pelvis tilted forward on the thighs (bending at
+                                          # the hips); the legs keep their posed angles
     head_deg = [0, 0, 0]
     joints_deg = { shoulder_flexion_l = 90, elbow_flexion_l = 10 }  # limbs: anatomical
                                           # angles; spinal DOFs: added to the neutral
@@ -55,11 +57,11 @@ from .loads.model import PointLoad, Support
 from .pressure import MODELS
 
 _TOP = {"title", "description", "subject", "posture", "load", "support", "options", "task",
-        "workplace"}
+        "workplace", "validation"}
 _SUBJECT = {"sex", "stature_m", "mass_kg", "age_group", "stature_percentile",
             "mass_percentile", "segment_lengths_m", "scale_vertebrae"}
 _POSTURE = {"base", "spread", "spine_deg", "head_deg", "joints_deg", "arm_elevation_deg",
-            "arm_elevation_plane", "seat_height_m", "ground"}
+            "arm_elevation_plane", "seat_height_m", "ground", "pelvis_tilt_deg"}
 _LOAD = {"segment", "point", "point_m", "force_N", "moment_Nm", "mass_kg", "label"}
 _SUPPORT = {"segment", "kind", "point", "point_m", "direction", "directions", "moments",
             "stiffness_N_per_m", "gap_m", "label"}
@@ -79,6 +81,7 @@ class Scenario:
     options: dict = field(default_factory=dict)
     task: dict | None = None
     workplace: dict | None = None
+    validation: dict | None = None
 
 
 class _Reader:
@@ -197,7 +200,7 @@ def scenario_from_dict(data: dict, r: _Reader | None = None) -> Scenario:
                     if "modulus_Pa" in opt else None),
     }
     return Scenario(str(title), subject, posture, loads, supports, options,
-                    data.get("task"), data.get("workplace"))
+                    data.get("task"), data.get("workplace"), data.get("validation"))
 
 
 def _list(r: _Reader, data: dict, key: str) -> list:
@@ -258,6 +261,8 @@ def _check_posture(r: _Reader, t: dict) -> None:
         r.number(elev, side, "posture.arm_elevation_deg")
     if "seat_height_m" in t:
         r.number(t, "seat_height_m", "posture", positive=True)
+    if "pelvis_tilt_deg" in t:
+        r.number(t, "pelvis_tilt_deg", "posture")
     r.boolean(t, "ground", "posture", True)
 
 
@@ -329,6 +334,10 @@ def scenario_posture(skeleton: Skeleton, posture: dict) -> np.ndarray:
                                   else skeleton.neutral[base][DOF_INDEX[k]])
               for k, v in posture.get("joints_deg", {}).items()}
     q = set_joints(q, joints)
+    tilt = np.radians(posture.get("pelvis_tilt_deg", 0.0))
+    q[DOF_INDEX["base_pitch"]] += tilt
+    for side in ("l", "r"):  # the thighs keep their orientation in the world
+        q[DOF_INDEX[f"hip_flexion_{side}"]] += tilt
     if posture.get("ground", True):
         q = ground(skeleton, q, sitting_height=posture.get("seat_height_m")
                    if base.startswith("sitting") else None)

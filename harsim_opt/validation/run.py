@@ -1,0 +1,178 @@
+"""``harsim-opt validate``: the in-vivo comparison of the seed paper, rerun.
+
+Cases are scenario files in a folder (default ``studies/validation``), each with a
+``[validation]`` table: ``case = N`` for the ten activities of the paper's Table 2 (Wilke
+et al. 2001, L4/L5), or ``kind = "thoracic"`` for the sitting 20 kg case (Polga et al.
+2004, and the paper's Table 4). Every case is evaluated with the same global model; the
+predicted L4/L5 pressure is compared with the measured and HARSIM's values, for each
+pressure model, with MAE, RMSE and Pearson r. The ``calibrated`` model's two global
+constants are fitted to the ten cases: its leave-one-out error is reported beside the
+in-sample one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..errors import InputError
+from ..names import LEVELS, ZONES
+from ..pressure import MODELS, disc_areas, intradiscal_pressure
+from ..scenario import evaluate_scenario, load_scenario
+from .compare import table3_comparison, table4_comparison
+from .paper import POLGA_THORACIC_MPA, table2
+
+DEFAULT_FOLDER = Path("studies") / "validation"
+LEVEL = "L4/L5"
+THORACIC_LEVELS = tuple(lv for lv in LEVELS if lv.split("/")[0].startswith("T"))
+
+
+@dataclass(frozen=True)
+class ValidationResult:
+    """Everything ``harsim-opt validate`` prints.
+
+    ``cases``: one row per Table 2 case (``case, activity, file``, the predicted L4/L5 IDP
+    for every model ``<model>_MPa``, ``measured_MPa``, ``harsim_MPa``, L4/L5
+    ``compression_N`` and ``bending_Nm``, ``warnings``); ``metrics``: per model ``mae_MPa``,
+    ``rmse_MPa``, ``r`` (and the leave-one-out figures of the calibrated model);
+    ``table3``: case 2 level by level; ``thoracic``: the sitting 20 kg case.
+    """
+
+    cases: pd.DataFrame
+    metrics: dict
+    calibration: dict
+    table3: pd.DataFrame | None
+    thoracic: dict | None
+    main_model: str
+
+    def to_dict(self) -> dict:
+        m = self.main_model
+        return {
+            "model": m,
+            "cases": [{"case": int(r.case), "activity": r.activity,
+                       "predicted_MPa": float(r[f"{m}_MPa"]),
+                       "measured_MPa": float(r.measured_MPa),
+                       "harsim_MPa": float(r.harsim_MPa),
+                       **{f"{k}_MPa": float(r[f"{k}_MPa"]) for k in self.models},
+                       "compression_N": float(r.compression_N),
+                       "bending_Nm": float(r.bending_Nm)}
+                      for r in self.cases.itertuples()],
+            **self.metrics[m],
+            "models": self.metrics,
+            "calibration": self.calibration,
+            "table3": None if self.table3 is None else self.table3.to_dict("records"),
+            "thoracic": self.thoracic,
+        }
+
+    @property
+    def models(self) -> list[str]:
+        return list(self.metrics)
+
+
+def metrics(predicted, measured) -> dict:
+    """MAE, RMSE (MPa) and Pearson r of predictions against measurements."""
+    p, m = np.asarray(predicted, float), np.asarray(measured, float)
+    err = p - m
+    return {"mae_MPa": float(np.mean(np.abs(err))), "rmse_MPa": float(np.sqrt(np.mean(err**2))),
+            "r": float(np.corrcoef(p, m)[0, 1])}
+
+
+def fit_calibrated(compression, bending, measured, area: float) -> tuple[float, float]:
+    """Least-squares fit of IDP = k (N + |M|/d) / A: returns (k, d).
+
+    Linear in (k/A, k/(A d)); ``area`` (m²) is held fixed, so the two fitted constants are
+    the force-to-pressure factor k and the equivalent extensor moment arm d (m).
+    """
+    X = np.c_[compression, np.abs(bending)]
+    (a, b), *_ = np.linalg.lstsq(X, np.asarray(measured) * 1e6, rcond=None)
+    return float(a * area), float(a / b)
+
+
+def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "calibrated"
+                   ) -> ValidationResult:
+    """Evaluate every case file in ``folder`` and compare with the published values."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError("validation folder", str(folder),
+                         "must be a folder of case files (run from the project root, or "
+                         "pass --cases studies/validation)")
+    files = sorted(folder.glob("*.toml"))
+    if not files:
+        raise InputError("validation folder", str(folder), "holds no .toml case files")
+    t2 = table2().set_index("case")
+    rows, case2, thoracic = [], None, None
+    for path in files:
+        scenario = load_scenario(path)
+        meta = scenario.validation or {}
+        ev, _ = evaluate_scenario(scenario)
+        k = LEVELS.index(LEVEL)
+        if meta.get("kind") == "thoracic":
+            thoracic = _thoracic(ev, scenario, path)
+            continue
+        case = meta.get("case")
+        if case not in t2.index:
+            raise InputError(f"{path}: validation.case", case,
+                             f"must be a case of Table 2: {', '.join(map(str, t2.index))}")
+        areas = disc_areas(_vertebra_areas(scenario))
+        row = {"case": int(case), "activity": t2.loc[case, "activity"], "file": path.name,
+               "compression_N": float(ev.compression[0, k]),
+               "bending_Nm": float(ev.bending[0, k]),
+               "measured_MPa": float(t2.loc[case, "measured_mpa"]),
+               "harsim_MPa": float(t2.loc[case, "harsim_mpa"]),
+               "area_m2": float(areas[k]),
+               "warnings": "; ".join(str(w) for w in ev.warnings)}
+        for name in MODELS:
+            row[f"{name}_MPa"] = float(intradiscal_pressure(
+                ev.compression[0, k], ev.bending[0, k], model=name, areas=areas[k],
+                dynamic=ev.dynamic) / 1e6)
+        row["dynamic"] = ev.dynamic
+        rows.append(row)
+        if case == 2:
+            case2 = table3_comparison(ev)
+    cases = pd.DataFrame(rows).sort_values("case").reset_index(drop=True)
+    calibration = _calibrate(cases)
+    out = {name: metrics(cases[f"{name}_MPa"], cases.measured_MPa) for name in MODELS}
+    out["calibrated"] = {**metrics(cases.calibrated_MPa, cases.measured_MPa),
+                         **{f"loo_{k}": v for k, v in
+                            metrics(cases.calibrated_loo_MPa, cases.measured_MPa).items()}}
+    out["harsim_paper"] = metrics(cases.harsim_MPa, cases.measured_MPa)
+    return ValidationResult(cases, out, calibration, case2, thoracic, main_model)
+
+
+def _vertebra_areas(scenario):
+    from ..anthropometry import vertebra_sections
+
+    return vertebra_sections(scenario.subject).A
+
+
+def _calibrate(cases: pd.DataFrame) -> dict:
+    """Fit k and d on all cases (in-sample) and on each leave-one-out subset."""
+    N, M = cases.compression_N.to_numpy(), cases.bending_Nm.to_numpy()
+    scale = np.where(cases.dynamic, 1.2, 1.0)
+    y = cases.measured_MPa.to_numpy() / scale
+    area = float(cases.area_m2.iloc[0])
+    k, d = fit_calibrated(N, M, y, area)
+    cases["calibrated_MPa"] = scale * k * (N + np.abs(M) / d) / area / 1e6
+    loo = np.empty(len(cases))
+    for i in range(len(cases)):
+        keep = np.arange(len(cases)) != i
+        ki, di = fit_calibrated(N[keep], M[keep], y[keep], area)
+        loo[i] = scale[i] * ki * (N[i] + abs(M[i]) / di) / area / 1e6
+    cases["calibrated_loo_MPa"] = loo
+    return {"k": k, "moment_arm_m": d, "area_m2": area,
+            "fitted_on": "the ten in-vivo cases of Table 2 (Wilke et al. 2001)"}
+
+
+def _thoracic(ev, scenario, path) -> dict:
+    idx = [LEVELS.index(lv) for lv in THORACIC_LEVELS]
+    at = idx[int(np.argmax(ev.idp[0, idx]))]
+    t4 = table4_comparison(ev)
+    return {"file": path.name, "title": scenario.title,
+            "peak_thoracic_MPa": float(ev.idp[0, at] / 1e6), "level": LEVELS[at],
+            "measured_MPa": POLGA_THORACIC_MPA,
+            "relative_error": float(ev.idp[0, at] / 1e6 / POLGA_THORACIC_MPA - 1),
+            "table4": t4.to_dict("records"),
+            "zones": list(ZONES)}
