@@ -8,19 +8,21 @@ The Python API mirrors the ``harsim-opt`` command:
 * ``predict_posture`` (task-driven posture prediction);
 * ``load_study`` and ``run_study`` — ``run``; ``run_validation`` — ``validate``.
 
-Names are imported on first use, so ``import harsim_opt`` stays light.
+Names are imported on first use, except ``evaluate``, which shares its name with its
+module and is bound here so that ``harsim_opt.evaluate`` is always the function.
 """
 
 from __future__ import annotations
 
 import importlib
 
+from .evaluate import evaluate
+
 __version__ = "0.1.0"
 
 _API = {
     "Subject": "harsim_opt.anthropometry",
     "build_skeleton": "harsim_opt.body",
-    "evaluate": "harsim_opt.evaluate",
     "Evaluation": "harsim_opt.evaluate",
     "PointLoad": "harsim_opt.loads.model",
     "Support": "harsim_opt.loads.model",
@@ -32,7 +34,7 @@ _API = {
     "run_validation": "harsim_opt.validation.run",
 }
 
-__all__ = sorted(_API)
+__all__ = sorted([*_API, "evaluate"])
 
 
 def __getattr__(name: str):
