@@ -52,7 +52,7 @@ from .anthropometry import Subject
 from .body import Skeleton, build_skeleton, ground, set_arm_elevation, set_joints, set_spine_zones
 from .body.skeleton import DOF_INDEX, LEVELS
 from .constants import GRAVITY
-from .errors import HarsimError, InputError
+from .errors import InputError
 from .loads.model import PointLoad, Support
 from .pressure import MODELS
 
@@ -79,8 +79,8 @@ class Scenario:
     loads: tuple[PointLoad, ...]
     supports: tuple[Support, ...]
     options: dict = field(default_factory=dict)
-    task: dict | None = None
-    workplace: dict | None = None
+    task: object | None = None  # harsim_opt.posture.Task
+    workplace: object | None = None  # harsim_opt.environment.Workplace
     validation: dict | None = None
 
 
@@ -199,8 +199,20 @@ def scenario_from_dict(data: dict, r: _Reader | None = None) -> Scenario:
         "modulus": (r.number(opt, "modulus_Pa", "options", positive=True)
                     if "modulus_Pa" in opt else None),
     }
-    return Scenario(str(title), subject, posture, loads, supports, options,
-                    data.get("task"), data.get("workplace"), data.get("validation"))
+    task = workplace = None
+    if "task" in data or "workplace" in data:
+        from .task_file import task_from_dict, workplace_from_dict
+
+        try:
+            workplace = workplace_from_dict(r.table(data, "workplace"))
+            task = task_from_dict(r.table(data, "task", required=True))
+        except InputError as exc:
+            if exc.source:
+                raise
+            raise InputError(exc.field, exc.value, exc.allowed, source=r.source,
+                             line=r.line(exc.field)) from None
+    return Scenario(str(title), subject, posture, loads, supports, options, task, workplace,
+                    data.get("validation"))
 
 
 def _list(r: _Reader, data: dict, key: str) -> list:
@@ -344,16 +356,51 @@ def scenario_posture(skeleton: Skeleton, posture: dict) -> np.ndarray:
     return q
 
 
-def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None):
-    """Evaluate a scenario with explicit angles; returns ``(Evaluation, q)``."""
+def predict_scenario_posture(scenario: Scenario, skeleton: Skeleton, *, predictor=None,
+                             start=None):
+    """The posture prediction of a task-driven scenario (a :class:`PosturePrediction`).
+
+    ``predictor`` (a :class:`harsim_opt.posture.PosturePredictor` of this skeleton) and
+    ``start`` (the previous posture of a sweep) let a sweep reuse the QP solver and warm
+    start from the last point.
+    """
+    from .posture import PosturePredictor
+
+    predictor = predictor or PosturePredictor(skeleton, scenario.workplace)
+    return predictor.solve(scenario.task, scenario.workplace, start=start)
+
+
+def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
+                      predictor=None, start=None):
+    """Evaluate a scenario; returns ``(Evaluation, q)``.
+
+    With a ``[task]`` the posture is predicted (see :func:`predict_scenario_posture`); its
+    supports and held loads join the scenario's own, and an infeasible prediction (an
+    unreachable target, lost balance) is reported among the evaluation's warnings.
+    """
+    import dataclasses
+
     from .evaluate import evaluate
 
-    if scenario.task is not None:
-        raise HarsimError("task-driven scenarios need harsim_opt.posture (not available)")
     sk = skeleton or build_skeleton(scenario.subject)
-    q = scenario_posture(sk, scenario.posture)
     opt = scenario.options
-    ev = evaluate(sk, q, scenario.loads, scenario.supports, feet_on_floor=opt["feet_on_floor"],
+    loads, supports = scenario.loads, scenario.supports
+    feet, notes = opt["feet_on_floor"], []
+    if scenario.task is not None:
+        pred = predict_scenario_posture(scenario, sk, predictor=predictor, start=start)
+        q = pred.q
+        loads, supports = loads + tuple(pred.loads), supports + tuple(pred.supports)
+        feet = feet and pred.feet_on_floor
+        if not pred.feasible:
+            far = {k: round(v, 3) for k, v in pred.target_distance.items() if v > 1e-3}
+            notes.append(f"posture 0: the task is not fully feasible ({pred.status}; "
+                         f"remaining target distance m: {far or 'none'}; balance margin "
+                         f"{pred.balance_margin:.3f} m; active: {', '.join(pred.active)})")
+    else:
+        q = scenario_posture(sk, scenario.posture)
+    ev = evaluate(sk, q, loads, supports, feet_on_floor=feet,
                   pressure_model=opt["pressure_model"], dynamic=opt["dynamic"],
                   strict=opt["strict"], modulus=opt["modulus"])
+    if notes:
+        ev = dataclasses.replace(ev, warnings=ev.warnings + tuple(notes))
     return ev, q

@@ -1,0 +1,102 @@
+"""``[task]`` and ``[workplace]`` tables of scenario files, to posture-prediction objects.
+
+The keys are the field names of :class:`harsim_opt.posture.Task` (``stance``, ``feet``,
+``targets``, ``rests``, ``hold``, ``strategy``, ``seat``, ``neutral``,
+``preferred_hand``) and of the :mod:`harsim_opt.environment` items (``kind`` names the
+item: floor, table, shelf, seat, crate; then its dimensions, e.g. a table's ``height``,
+``depth``, ``width``, ``position``). Angles are in rad; any key ending in ``_deg`` is
+given in degrees instead (``backrest_angle_deg = 10``). Example::
+
+    [workplace.table]
+    kind = "table"
+    height = 0.9
+    position = [0.2, 0.0]          # front edge x, centre y, m
+    [task]
+    stance = "standing"
+    strategy = "squat"
+    hold = { item = "crate", hands = ["l", "r"] }
+    [[task.targets]]
+    landmark = "grip_l"
+    position = [0.4, 0.12, 0.93]   # m, or a workplace point "crate.handle_l"
+    [[task.rests]]
+    part = "forearm_l"
+    surface = "table.top"
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .errors import InputError
+
+
+def _radians(table: dict) -> dict:
+    """Keys ending in ``_deg`` converted to rad under the name without the suffix."""
+    out = {}
+    for k, v in table.items():
+        if isinstance(k, str) and k.endswith("_deg"):
+            out[k[:-4]] = (np.radians(v) if not isinstance(v, list)
+                           else [float(np.radians(x)) for x in v])
+        else:
+            out[k] = v
+    return out
+
+
+def _build(cls, table, where: str):
+    """``cls(**table)`` with unknown keys and bad values reported by field name."""
+    if not isinstance(table, dict):
+        raise InputError(where, table, "must be a table")
+    table = _radians(table)
+    names = {f.name for f in dataclasses.fields(cls) if f.init}
+    for k in table:
+        if k not in names:
+            raise InputError(f"{where}.{k}", table[k],
+                             f"unknown key; allowed: {', '.join(sorted(names))}")
+    try:
+        return cls(**table)
+    except InputError as exc:
+        name = exc.field.rsplit(".", 1)[-1].split(" ")[-1]
+        raise InputError(f"{where}.{name}", exc.value, exc.allowed) from None
+    except (TypeError, ValueError) as exc:
+        raise InputError(where, table, f"has a value of the wrong type ({exc})") from None
+
+
+def workplace_from_dict(data: dict | None):
+    """A :class:`~harsim_opt.environment.Workplace` from ``{name: {kind = ..., ...}}``."""
+    from .environment import Crate, Floor, Seat, Shelf, Table, Workplace
+
+    kinds = {c.kind: c for c in (Floor, Table, Shelf, Seat, Crate)}
+    items = {}
+    for name, table in (data or {}).items():
+        where = f"workplace.{name}"
+        if not isinstance(table, dict):
+            raise InputError(where, table, "must be a table with a kind")
+        kind = table.get("kind", name)
+        if kind not in kinds:
+            raise InputError(f"{where}.kind", kind, f"must be one of {', '.join(kinds)}")
+        items[name] = _build(kinds[kind], {k: v for k, v in table.items() if k != "kind"},
+                             where)
+    return Workplace(items)
+
+
+def task_from_dict(data: dict):
+    """A :class:`~harsim_opt.posture.Task` from a ``[task]`` table."""
+    from .posture import FootPlacement, HandTarget, Hold, Rest, Task
+
+    if not isinstance(data, dict):
+        raise InputError("task", data, "must be a table")
+    fields = dict(data)
+    for key, cls in (("targets", HandTarget), ("rests", Rest)):
+        items = fields.get(key, [])
+        if not isinstance(items, list):
+            raise InputError(f"task.{key}", items, f"must be an array of tables ([[task.{key}]])")
+        fields[key] = tuple(_build(cls, t, f"task.{key}[{i}]") for i, t in enumerate(items))
+    if "hold" in fields:
+        fields["hold"] = _build(Hold, fields["hold"], "task.hold")
+    if "feet" in fields:
+        fields["feet"] = _build(FootPlacement, fields["feet"], "task.feet")
+    if isinstance(fields.get("strategy"), list):
+        fields["strategy"] = tuple(fields["strategy"])
+    return _build(Task, fields, "task")
