@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import importlib
 
-from .evaluate import evaluate
+from .evaluate import evaluate  # noqa: F401  (bound here: see the docstring)
 
 __version__ = "0.1.0"
 

@@ -142,6 +142,29 @@ def _cmd_validate(args) -> int:
 _cmd_validate.configure = _add_validate
 
 
+def _study_command(name: str, help: str, configure: str, run: str):
+    """Register a command implemented in :mod:`harsim_opt.study.commands` (imported when
+    the parser is built, so the study machinery stays out of the other commands)."""
+    def func(args):
+        from .study import commands
+
+        return getattr(commands, run)(args)
+
+    def configure_parser(p):
+        from .study import commands
+
+        getattr(commands, configure)(p)
+
+    func.configure = configure_parser
+    command(name, help)(func)
+
+
+_study_command("run", "run a study: optimise or sweep design variables over a population",
+               "configure_run", "cmd_run")
+_study_command("new", "guided study: asks what to study, writes a study file and runs it",
+               "configure_new", "cmd_new")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="harsim-opt",

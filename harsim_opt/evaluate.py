@@ -125,6 +125,9 @@ class Evaluation:
     pressure_model: str = "harsim"
     dynamic: bool = False
     equilibrium_residual: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: For a predicted posture: ``feasible``, ``status``, ``target_distance`` (m per
+    #: target), ``balance_margin`` (m, negative outside the support polygon), ``active``.
+    prediction: dict | None = None
 
     @property
     def n(self) -> int:
@@ -173,6 +176,7 @@ class Evaluation:
                           "point_m": s.point[posture].tolist(),
                           "active": bool(s.active[posture])} for s in self.supports],
             "warnings": [str(w) for w in self.warnings if _posture_of(w) in (None, posture)],
+            **({"prediction": self.prediction} if self.prediction is not None else {}),
         }
 
 

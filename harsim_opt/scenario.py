@@ -385,12 +385,15 @@ def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
     sk = skeleton or build_skeleton(scenario.subject)
     opt = scenario.options
     loads, supports = scenario.loads, scenario.supports
-    feet, notes = opt["feet_on_floor"], []
+    feet, notes, info = opt["feet_on_floor"], [], None
     if scenario.task is not None:
         pred = predict_scenario_posture(scenario, sk, predictor=predictor, start=start)
         q = pred.q
         loads, supports = loads + tuple(pred.loads), supports + tuple(pred.supports)
         feet = feet and pred.feet_on_floor
+        info = {"feasible": bool(pred.feasible), "status": pred.status,
+                "target_distance": {k: float(v) for k, v in pred.target_distance.items()},
+                "balance_margin": float(pred.balance_margin), "active": list(pred.active)}
         if not pred.feasible:
             far = {k: round(v, 3) for k, v in pred.target_distance.items() if v > 1e-3}
             notes.append(f"posture 0: the task is not fully feasible ({pred.status}; "
@@ -401,6 +404,6 @@ def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
     ev = evaluate(sk, q, loads, supports, feet_on_floor=feet,
                   pressure_model=opt["pressure_model"], dynamic=opt["dynamic"],
                   strict=opt["strict"], modulus=opt["modulus"])
-    if notes:
-        ev = dataclasses.replace(ev, warnings=ev.warnings + tuple(notes))
+    if info is not None:
+        ev = dataclasses.replace(ev, warnings=ev.warnings + tuple(notes), prediction=info)
     return ev, q

@@ -5,7 +5,8 @@ The keys are the field names of :class:`harsim_opt.posture.Task` (``stance``, ``
 ``preferred_hand``) and of the :mod:`harsim_opt.environment` items (``kind`` names the
 item: floor, table, shelf, seat, crate; then its dimensions, e.g. a table's ``height``,
 ``depth``, ``width``, ``position``). Angles are in rad; any key ending in ``_deg`` is
-given in degrees instead (``backrest_angle_deg = 10``). Example::
+given in degrees instead (``backrest_angle_deg = 10``). ``false`` switches off an
+optional part (``backrest_height = false``: a stool). Example::
 
     [workplace.table]
     kind = "table"
@@ -49,11 +50,13 @@ def _build(cls, table, where: str):
     if not isinstance(table, dict):
         raise InputError(where, table, "must be a table")
     table = _radians(table)
-    names = {f.name for f in dataclasses.fields(cls) if f.init}
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     for k in table:
-        if k not in names:
+        if k not in fields:
             raise InputError(f"{where}.{k}", table[k],
-                             f"unknown key; allowed: {', '.join(sorted(names))}")
+                             f"unknown key; allowed: {', '.join(sorted(fields))}")
+    table = {k: None if v is False and "None" in str(fields[k].type) else v
+             for k, v in table.items()}
     try:
         return cls(**table)
     except InputError as exc:

@@ -1,0 +1,36 @@
+"""Posture prediction from tasks (inverse kinematics as a sequence of QPs), handling
+strategies, and motion by interpolation between key postures.
+
+Public API::
+
+    predict_posture(skeleton, task, workplace, *, strategy=None, start=None, settings=None)
+        -> PosturePrediction
+    PosturePredictor(skeleton, workplace).solve(task, start=previous)   # sweeps
+    build_qp(skeleton, task, workplace, ...) -> QPProblem              # inspect one QP
+    interpolate_motion(keys, n_frames, order=5) -> (n_frames, N_DOF)
+    Motion.from_keys(keys, n_frames, order=5, dynamic=False)
+"""
+
+from .bodyparts import BodyPoint, body_point
+from .motion import Motion, blend, interpolate_motion
+from .predict import (
+    DEFAULT_WEIGHTS,
+    PosturePrediction,
+    PosturePredictor,
+    QPProblem,
+    Settings,
+    build_qp,
+    predict_posture,
+)
+from .qp import QPMatrices, QPResult, QPTerms, assemble, solve_cvxpy
+from .reduced import ReducedMap, reduced_map
+from .strategies import STRATEGIES, Strategy, resolve_strategy
+from .task import FootPlacement, HandTarget, Hold, Rest, Task
+
+__all__ = [
+    "DEFAULT_WEIGHTS", "STRATEGIES", "BodyPoint", "FootPlacement", "HandTarget", "Hold",
+    "Motion", "PosturePrediction", "PosturePredictor", "QPMatrices", "QPProblem", "QPResult",
+    "QPTerms", "ReducedMap", "Rest", "Settings", "Strategy", "Task", "assemble", "blend",
+    "body_point", "build_qp", "interpolate_motion", "predict_posture", "reduced_map",
+    "resolve_strategy", "solve_cvxpy",
+]

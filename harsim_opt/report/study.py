@@ -1,0 +1,327 @@
+"""The report of a study run: one offline HTML page a designer can read.
+
+Top: a summary in words (the best common design, each person's own best, the published
+work-surface guidance band beside every recommended work-surface height). Then the
+objective against each variable per person, the per-level IDP at the best design, the
+per-person table, the ranking of alternatives, the sensitivity, failures and warnings.
+Lengths are shown in cm, pressures in MPa, angles in degrees, each labelled.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import pandas as pd
+
+from ..names import LEVELS
+from . import guidance
+from .page import Heading, Paragraph, Table, build_page
+
+_SHOWN_LEVELS = LEVELS[:-1]  # C0/C1 (head joint) has no disc
+_PALETTE = ("#c0392b", "#e67e22", "#b7950b", "#27ae60", "#16a085", "#2980b9", "#8e44ad",
+            "#2c3e50", "#7f8c8d", "#d35400")
+
+
+def display(v, x) -> str:
+    """A variable's value for people: cm for m, degrees, else with its unit."""
+    if x is None or (isinstance(x, float) and not np.isfinite(x)):
+        return "–"
+    if v.kind == "categorical":
+        return str(x)
+    if v.unit == "m":
+        return f"{float(x) * 100:.1f} cm"
+    if v.unit in ("deg", "degree", "degrees"):
+        return f"{float(x):.1f}°"
+    if v.kind == "integer":
+        return f"{int(x)}{' ' + v.unit if v.unit else ''}"
+    return f"{float(x):.4g}{' ' + v.unit if v.unit else ''}"
+
+
+def _axis(v) -> tuple[str, float]:
+    """Axis title and scale factor for a variable (m shown as cm)."""
+    name = v.label or v.name.replace("_", " ")
+    if v.unit == "m":
+        return f"{name} (cm)", 100.0
+    return (f"{name} ({v.unit})" if v.unit else name), 1.0
+
+
+def _design_text(study, design: Mapping) -> str:
+    return ", ".join(f"{(v.label or v.name.replace('_', ' '))} {display(v, design[v.name])}"
+                     for v in study.variables)
+
+
+def _surface_vars(study):
+    return [v for v in study.variables if v.role == "work_surface_height"]
+
+
+def _band_text(v, height: float, elbow: float) -> str:
+    checks = guidance.check(height, elbow, v.work)
+    inside = [f"{c['source']} {c['work']}" for c in checks if c["inside"]]
+    offset = (height - elbow) * 100
+    where = f"{abs(offset):.0f} cm {'above' if offset >= 0 else 'below'} elbow height"
+    return where + ("; inside " + ", ".join(inside) if inside else "; outside every band")
+
+
+def summary(result) -> list[str]:
+    """The paragraphs in words at the top of the report."""
+    s = result.study
+    out = []
+    if s.description:
+        out.append(s.description)
+    n, nf = len(result.table), result.n_failed
+    method = {"optimize": "searched by the optimiser", "sweep": "swept over a grid"
+              if s.method.sampling == "grid" else "sampled (Latin hypercube)",
+              "rank": "ranked as alternatives"}[s.method.kind]
+    out.append(f"Objective: the {s.objective.describe()}. Design variables "
+               f"({', '.join(v.title for v in s.variables)}) {method}; "
+               f"{n} evaluations, {nf} failed. Population: {s.population_note}.")
+    if result.best is None:
+        reasons = result.failures()
+        why = (f" Most common failure: {reasons['reason'].iloc[0]}" if len(reasons) else
+               " Every design violates a constraint for someone.")
+        out.append("No design could be evaluated as feasible for the whole population." + why)
+    else:
+        b = result.best
+        out.append(f"Best single design for everyone: {_design_text(s, b)}. There the "
+                   f"{'highest' if s.objective.aggregate == 'worst' else 'population'} peak "
+                   f"IDP is {b['objective_MPa']:.2f} MPa (worst person: {b['worst_person']}).")
+    own = [e for e in result.per_person if e["best"]]
+    if own:
+        parts = [f"{e['label']} {_design_text(s, e['best'])} ({e['objective_MPa']:.2f} MPa)"
+                 for e in own]
+        out.append("Best design for each person: " + "; ".join(parts) + ".")
+        for v in s.variables:
+            if v.kind == "continuous" and len(own) > 1:
+                xs = [e["best"][v.name] for e in own]
+                what = v.label or v.name.replace("_", " ")
+                if display(v, min(xs)) == display(v, max(xs)):
+                    out.append(f"Every person's own best {what} is {display(v, min(xs))}.")
+                else:
+                    out.append(f"An adjustable {what} should reach {display(v, min(xs))} to "
+                               f"{display(v, max(xs))} to give every person their own best.")
+    for v in _surface_vars(s):
+        bands = "; ".join(b.describe() for b in guidance.bands(v.work))
+        out.append(f"Published guidance for a standing work surface ({bands}; see the "
+                   "references) is a check beside the optimiser, not a target:")
+        for e in own:
+            elbow = e["elbow_height_m"]
+            ranges = ", ".join(f"{b.source} {b.work} {lo * 100:.0f}-{hi * 100:.0f} cm"
+                               for b in guidance.bands(v.work)
+                               for lo, hi in [b.absolute(elbow)])
+            text = (f"{e['label']}: standing elbow height {elbow * 100:.0f} cm, guidance "
+                    f"{ranges}; own best {display(v, e['best'][v.name])} "
+                    f"({_band_text(v, e['best'][v.name], elbow)})")
+            if result.best:
+                text += (f"; common design {display(v, result.best[v.name])} "
+                         f"({_band_text(v, result.best[v.name], elbow)})")
+            out.append(text + ".")
+    if s.is_reduced:
+        out.append("This is a reduced run (fewer people and points): use it to check the "
+                   "study, not for decisions.")
+    return out
+
+
+def _objective_figure(result, v):
+    """Objective along ``v`` per person (other variables at the best common design)."""
+    import plotly.graph_objects as go
+
+    s, t = result.study, result.table
+    title, k = _axis(v)
+    t = t[~t["failed"]]
+    ref = result.best or (result.per_person[0]["best"] if result.per_person else None)
+    if ref:
+        for n in s.names:
+            if n != v.name:
+                t = t[t[n].astype(str) == str(ref[n])]
+    fig = go.Figure()
+    for i, p in enumerate(s.population):
+        rows = t[t["person"] == p.label]
+        if rows.empty:
+            continue
+        x = rows[v.name].to_numpy()
+        order = np.argsort(x.astype(float)) if v.kind != "categorical" else np.arange(len(x))
+        xs = x[order] * k if v.kind != "categorical" else x[order]
+        color = _PALETTE[i % len(_PALETTE)]
+        fig.add_trace(go.Scatter(x=xs, y=rows["objective_MPa"].to_numpy(float)[order],
+                                 mode="lines+markers", name=p.label, line={"color": color},
+                                 marker={"size": 5}))
+        own = next(e for e in result.per_person if e["label"] == p.label)
+        if own["best"]:
+            bx = own["best"][v.name]
+            fig.add_trace(go.Scatter(x=[bx * k if v.kind != "categorical" else bx],
+                                     y=[own["objective_MPa"]], mode="markers",
+                                     marker={"symbol": "star", "size": 13, "color": color},
+                                     name=f"{p.label}: own best", showlegend=False))
+    d = result.designs
+    if ref and not d.empty:
+        for n in s.names:
+            if n != v.name:
+                d = d[d[n].astype(str) == str(ref[n])]
+        d = d[np.isfinite(d["objective_MPa"].astype(float))]
+        if len(d) > 1:
+            x = d[v.name].to_numpy()
+            order = np.argsort(x.astype(float)) if v.kind != "categorical" else np.arange(len(x))
+            fig.add_trace(go.Scatter(
+                x=x[order] * k if v.kind != "categorical" else x[order],
+                y=d["objective_MPa"].to_numpy(float)[order], mode="lines",
+                name=f"population ({s.objective.aggregate})",
+                line={"color": "black", "dash": "dash", "width": 3}))
+    if result.best:
+        bx = result.best[v.name]
+        if v.kind != "categorical":
+            fig.add_vline(x=bx * k, line={"color": "black", "width": 1},
+                          annotation_text="best common design")
+    fig.update_layout(title=f"Peak IDP against {title}", xaxis_title=title,
+                      yaxis_title="peak IDP (MPa)", template="plotly_white", height=450,
+                      legend={"title": "person"})
+    return fig
+
+
+def _ranking_figure(result):
+    import plotly.graph_objects as go
+
+    r = result.ranking
+    fig = go.Figure()
+    for i, p in enumerate(result.study.population):
+        fig.add_trace(go.Bar(x=r["alternative"], y=r[p.label], name=p.label,
+                             marker_color=_PALETTE[i % len(_PALETTE)]))
+    fig.add_trace(go.Scatter(x=r["alternative"], y=r["objective_MPa"], mode="markers",
+                             name=f"population ({result.study.objective.aggregate})",
+                             marker={"symbol": "diamond", "size": 12, "color": "black"}))
+    fig.update_layout(barmode="group", title="Alternatives, best first: peak IDP per person",
+                      yaxis_title="peak IDP (MPa)", template="plotly_white", height=480)
+    return fig
+
+
+def _levels_figure(result):
+    """IDP at every level for each person at the best common design."""
+    import plotly.graph_objects as go
+
+    s, t = result.study, result.table
+    key = tuple(str(result.best[n]) for n in s.names)
+    rows = t[[tuple(str(x) for x in r) == key for r in t[list(s.names)].itertuples(index=False)]]
+    rows = rows[~rows["failed"]].drop_duplicates("person")
+    fig = go.Figure()
+    for i, p in enumerate(s.population):
+        r = rows[rows["person"] == p.label]
+        if r.empty:
+            continue
+        y = [float(r[f"idp_{lv}_MPa"].iloc[0]) for lv in _SHOWN_LEVELS]
+        fig.add_trace(go.Scatter(x=list(_SHOWN_LEVELS), y=y, mode="lines+markers",
+                                 name=p.label, line={"color": _PALETTE[i % len(_PALETTE)]}))
+    fig.update_layout(title=f"IDP at every spinal level, best common design "
+                            f"({_design_text(s, result.best)})",
+                      xaxis_title="spinal level (sacrum to head)", yaxis_title="IDP (MPa)",
+                      template="plotly_white", height=450)
+    return fig
+
+
+def person_table(result) -> pd.DataFrame:
+    """Per-person results in display units."""
+    s = result.study
+    surf = _surface_vars(s)
+    rows = []
+    for e in result.per_person:
+        rec = {"person": e["label"], "stature (cm)": e["stature_m"] * 100,
+               "mass (kg)": e["mass_kg"],
+               "elbow height (cm)": (e["elbow_height_m"] or np.nan) * 100}
+        for v in s.variables:
+            rec[f"own best {v.label or v.name.replace('_', ' ')}"] = display(
+                v, (e["best"] or {}).get(v.name))
+        rec["own best peak IDP (MPa)"] = e["objective_MPa"]
+        rec["at own best: level"] = e["peak_level"] or "–"
+        rec["at common design (MPa)"] = e["at_common_MPa"]
+        for v in surf:
+            if e["elbow_height_m"] is not None:
+                for b in guidance.bands(v.work):
+                    lo, hi = b.absolute(e["elbow_height_m"])
+                    rec[f"{b.source} {b.work} (cm)"] = f"{lo * 100:.0f}–{hi * 100:.0f}"
+        rec["evaluated / feasible / failed"] = (f"{e['n_evaluated']} / {e['n_feasible']} / "
+                                                f"{e['n_failed']}")
+        rows.append(rec)
+    return pd.DataFrame(rows)
+
+
+def sensitivity_table(result) -> pd.DataFrame:
+    s = result.study
+    rows = []
+    for _, r in result.sensitivity.iterrows():
+        v = s.variable(r["variable"])
+        slope, per = r["slope_MPa_per_unit"], v.unit or "unit"
+        if v.unit == "m" and pd.notna(slope):
+            slope, per = slope / 100.0, "cm"
+        rows.append({"variable": v.title, "how": r["method"], "points": r["n"],
+                     "objective range (MPa)": r["range_MPa"],
+                     "slope at the best": ("–" if pd.isna(slope)
+                                           else f"{slope:+.3g} MPa per {per}"),
+                     "lowest at": display(v, r["lowest_at"]),
+                     "highest at": display(v, r["highest_at"])})
+    return pd.DataFrame(rows)
+
+
+def study_page(result) -> str:
+    """The HTML report of a study result."""
+    s = result.study
+    items: list = []
+    plotted = [v for v in s.variables if v.kind != "categorical"]
+    if s.method.kind == "rank" or not plotted:
+        if result.ranking is not None and not result.ranking.empty:
+            items += [Heading("Alternatives"), _ranking_figure(result)]
+    else:
+        items.append(Heading("Peak IDP against the design variables"))
+        if len(s.variables) > 1:
+            items.append(Paragraph("Each curve holds the other variables at the best common "
+                                   "design; stars mark every person's own best.", note=True))
+        items += [_objective_figure(result, v) for v in plotted]
+    if result.best is not None:
+        items += [Heading("IDP per spinal level at the best common design"),
+                  _levels_figure(result)]
+    items += [Heading("Per person"), Table(person_table(result), "Own best design of each "
+              "person (what an adjustable workstation should reach) and their peak IDP at "
+              "the best common design.", {"stature (cm)": "{:.1f}", "mass (kg)": "{:.1f}",
+                                          "elbow height (cm)": "{:.1f}",
+                                          "own best peak IDP (MPa)": "{:.3f}",
+                                          "at common design (MPa)": "{:.3f}"})]
+    if result.ranking is not None and not result.ranking.empty:
+        r = result.ranking.copy()
+        labels = [p.label for p in s.population]
+        show = ["rank", "alternative", "objective_MPa", "feasible"] + labels
+        r = r[show].rename(columns={"objective_MPa": f"population {s.objective.aggregate} "
+                                                     "(MPa)",
+                                    **{lbl: f"{lbl} (MPa)" for lbl in labels}})
+        items += [Heading("Ranking"), Table(r, "Alternatives ranked by the population "
+                                               "objective, with each person's peak IDP.")]
+    if not result.sensitivity.empty:
+        items += [Heading("Sensitivity"),
+                  Table(sensitivity_table(result), "How much the population objective "
+                        "changes along each variable around the best common design.")]
+    if s.constraints:
+        items += [Heading("Constraints"), Paragraph(
+            "A design is feasible only if every person satisfies: "
+            + "; ".join(c.describe() for c in s.constraints) + ". Infeasible evaluations: "
+            + f"{int((~result.table['feasible'] & ~result.table['failed']).sum())}.")]
+    items.append(Heading("Failures and warnings"))
+    fails = result.failures()
+    items.append(Table(fails, "Evaluations that failed, by reason (the study went on).")
+                 if len(fails) else Paragraph("No evaluation failed."))
+    warns = result.warning_summary()
+    items.append(Table(warns.head(30), "Warnings (range of motion, balance), by count.")
+                 if len(warns) else Paragraph("No warnings."))
+    refs = [guidance.CITATIONS[k] for k in ("Bodyspace", "Grandjean")] if _surface_vars(s) \
+        else []
+    info = result.info
+    footer = (f"Study file {s.source}; method {s.method.kind}, seed {s.method.seed}; "
+              f"executor {info.get('executor', '?')}; "
+              f"{info.get('elapsed_s', float('nan')):.1f} s.")
+    return build_page(f"Study: {s.name}", summary(result), items,
+                      subtitle="Spine loading (HARSIM rebuilt): peak intradiscal pressure "
+                               "over the population", references=refs, footer=footer)
+
+
+def write_study_report(result, path) -> None:
+    """Write the study report atomically to ``path``."""
+    from .io import write_atomic
+
+    write_atomic(path, study_page(result))
+

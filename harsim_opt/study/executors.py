@@ -1,0 +1,144 @@
+"""Executors: where a study's tasks run, behind one small interface.
+
+An executor maps a picklable module-level function over a list of tasks and yields
+``(index, result)`` pairs as tasks finish (in any order); the runner puts results back
+in task order, so the outcome does not depend on the executor or the number of workers.
+Tasks are chunks of design points (not one task per point), or whole optimisations.
+
+``local``
+    In this process, one task after the other.
+``process``
+    A :class:`concurrent.futures.ProcessPoolExecutor` (spawned workers; each builds the
+    skeletons it needs once).
+``dask``
+    A Dask ``distributed`` cluster: a ``LocalCluster`` with ``workers`` processes, or the
+    scheduler at ``address``. Needs the ``dask`` extra (``pip install 'harsim-opt[dask]'``);
+    imported only when used.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Iterator, Sequence
+
+from ..errors import HarsimError, InputError
+
+EXECUTORS = ("auto", "local", "process", "dask")
+
+
+class Executor:
+    """Runs ``fn(task)`` for every task; see the module docstring."""
+
+    name = "local"
+
+    def map_unordered(self, fn: Callable, tasks: Sequence) -> Iterator[tuple[int, object]]:
+        for i, task in enumerate(tasks):
+            yield i, fn(task)
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def describe(self) -> str:
+        return "local (serial)"
+
+
+class LocalExecutor(Executor):
+    """Serial execution in this process."""
+
+
+class ProcessExecutor(Executor):
+    """A local process pool with ``workers`` processes (default: the CPU count)."""
+
+    name = "process"
+
+    def __init__(self, workers: int | None = None):
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.workers = workers or os.cpu_count() or 1
+        self._pool = ProcessPoolExecutor(max_workers=self.workers,
+                                         mp_context=multiprocessing.get_context("spawn"))
+
+    def map_unordered(self, fn, tasks):
+        from concurrent.futures import as_completed
+
+        futures = {self._pool.submit(fn, t): i for i, t in enumerate(tasks)}
+        try:
+            for fut in as_completed(futures):
+                yield futures[fut], fut.result()
+        finally:
+            for fut in futures:
+                fut.cancel()
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def describe(self) -> str:
+        return f"process pool, {self.workers} workers"
+
+
+class DaskExecutor(Executor):
+    """A Dask distributed client: on a new ``LocalCluster`` or at ``address``."""
+
+    name = "dask"
+
+    def __init__(self, workers: int | None = None, address: str | None = None):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise HarsimError("the dask executor needs the 'dask' extra: "
+                              "pip install 'harsim-opt[dask]'") from None
+        self.address = address
+        self._cluster = None
+        if address:
+            self._client = Client(address)
+        else:
+            self._cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
+                                         threads_per_worker=1, processes=True,
+                                         dashboard_address=None)
+            self._client = Client(self._cluster)
+        self.workers = workers
+
+    def map_unordered(self, fn, tasks):
+        from distributed import as_completed
+
+        futures = [self._client.submit(fn, t, pure=False) for t in tasks]
+        index = {f.key: i for i, f in enumerate(futures)}
+        try:
+            for fut in as_completed(futures):
+                yield index[fut.key], fut.result()
+        finally:
+            self._client.cancel(futures)
+
+    def close(self) -> None:
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+    def describe(self) -> str:
+        return f"dask at {self.address}" if self.address else \
+            f"dask LocalCluster, {self.workers or os.cpu_count()} workers"
+
+
+def make_executor(kind: str = "local", workers: int | None = None,
+                  address: str | None = None, *, n_tasks: int = 0) -> Executor:
+    """An executor by name. ``auto``: a process pool when there are at least four tasks
+    and more than one CPU (or ``workers`` > 1), else local."""
+    if kind not in EXECUTORS:
+        raise InputError("--executor", kind, f"must be one of {', '.join(EXECUTORS)}")
+    if workers is not None and workers < 1:
+        raise InputError("--workers", workers, "must be at least 1")
+    if kind == "auto":
+        cpus = workers or os.cpu_count() or 1
+        kind = "process" if n_tasks >= 4 and cpus > 1 else "local"
+    if kind == "local":
+        return LocalExecutor()
+    if kind == "process":
+        return ProcessExecutor(workers)
+    return DaskExecutor(workers, address)

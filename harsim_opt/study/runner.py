@@ -1,0 +1,403 @@
+"""Running a study: design points, the optimiser, executors, partial results.
+
+Methods
+-------
+``sweep``
+    Every design of a grid (each variable's :meth:`~harsim_opt.study.spec.Variable.grid`,
+    crossed) or of a Latin hypercube sample (:class:`scipy.stats.qmc.LatinHypercube`
+    with the study's seed over the continuous and integer variables, crossed with every
+    categorical combination), for every person, in chunks of ``chunk_size`` points.
+``rank``
+    Every combination of the categorical variables (the alternatives), the other
+    variables at their fixed ``value``, for every person.
+``optimize``
+    For every combination of the categorical variables: with one continuous variable,
+    a coarse pre-scan of ``prescan`` evenly spaced points, then bounded Brent
+    (:func:`scipy.optimize.minimize_scalar`, ``method='bounded'``, ``xatol`` a fraction
+    of the range) on the bracket around the best pre-scan point; with more variables,
+    :func:`scipy.optimize.differential_evolution` (vectorised: a whole generation is one
+    batch per person; integer variables by ``integrality``; seeded) or
+    :func:`scipy.optimize.shgo`, then a bounded Nelder-Mead polish of the continuous
+    variables. The population objective is optimised once (the best common design) and
+    every person's own objective once (their own best design), as separate tasks; then
+    the objective is evaluated beside the common optimum along each variable
+    (sensitivity). A design that fails for some person scores
+    :data:`PENALTY_FAILED_MPA`; one violating a constraint
+    :data:`PENALTY_INFEASIBLE_MPA` plus its objective.
+
+The same study with the same seed gives the same table from run to run and whatever the
+executor: tasks are formed independently of the number of workers and their results are
+put back in task order.
+"""
+
+from __future__ import annotations
+
+import inspect
+import itertools
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .engine import evaluate_designs, run_points
+from .executors import make_executor
+from .results import (
+    ResultStore,
+    StudyResult,
+    aggregate,
+    canonical,
+    case_id,
+    derive,
+    design_key,
+    to_frame,
+    write_table,
+)
+
+#: Penalised objective (MPa) of a design at which some person's evaluation failed, and
+#: the offset added to the objective of a design that violates a constraint.
+PENALTY_FAILED_MPA = 1000.0
+PENALTY_INFEASIBLE_MPA = 100.0
+#: Step of the sensitivity points beside the optimum, as a fraction of the range.
+SENSITIVITY_STEP = 0.02
+#: Largest number of integer values searched exhaustively in one dimension.
+_EXHAUSTIVE = 400
+
+
+# --------------------------------------------------------------------------- designs
+
+
+def _combos(variables) -> list[dict]:
+    cats = [v for v in variables if v.kind == "categorical"]
+    return [dict(zip([v.name for v in cats], c))
+            for c in itertools.product(*[v.values for v in cats])]
+
+
+def sweep_designs(study) -> list[dict]:
+    """Design points of a sweep or rank study, in a fixed order."""
+    m = study.method
+    if m.kind == "rank":
+        fixed = {v.name: v.baseline for v in study.variables if v.kind != "categorical"}
+        return [{n: {**fixed, **c}[n] for n in study.names} for c in _combos(study.variables)]
+    if m.sampling == "grid":
+        grids = [v.grid(m.points) for v in study.variables]
+        return [dict(zip(study.names, p)) for p in itertools.product(*grids)]
+    from scipy.stats import qmc
+
+    nums = [v for v in study.variables if v.kind != "categorical"]
+    samples = []
+    if nums:
+        sampler = qmc.LatinHypercube(len(nums), **_seed_kw(qmc.LatinHypercube, m.seed))
+        u = sampler.random(m.samples)
+        for row in u:
+            samples.append({v.name: v.clip(v.lower + x * v.span) for v, x in zip(nums, row)})
+    else:
+        samples = [{}]
+    out = []
+    for s in samples:
+        for c in _combos(study.variables):
+            d = {**s, **c}
+            out.append({n: d[n] for n in study.names})
+    return out
+
+
+def _seed_kw(func, seed: int) -> dict:
+    """``rng=seed`` on SciPy >= 1.15, ``seed=seed`` before."""
+    params = inspect.signature(func).parameters
+    return {"rng": seed} if "rng" in params else {"seed": seed}
+
+
+# --------------------------------------------------------------------------- optimiser
+
+
+class _Problem:
+    """Penalised population objective (MPa) of design points, memoised; keeps every row."""
+
+    def __init__(self, study, persons, cache, source):
+        self.study, self.persons, self.cache, self.source = study, persons, cache, source
+        self.memo: dict[tuple, float] = {}
+        self.rows: list[dict] = []
+        self.nfev = 0
+
+    def values(self, designs: Sequence[Mapping]) -> np.ndarray:
+        names = self.study.names
+        new, seen = [], set()
+        for d in designs:
+            k = design_key(d, names)
+            if k not in self.memo and k not in seen:
+                seen.add(k)
+                new.append(d)
+        if new:
+            self.nfev += len(new)
+            per = [evaluate_designs(self.study, p, new, source=self.source, cache=self.cache)
+                   for p in self.persons]
+            for j, d in enumerate(new):
+                rows = [per[i][j] for i in range(len(self.persons))]
+                self.rows.extend(rows)
+                self.memo[design_key(d, names)] = self._penalised(rows)
+        return np.array([self.memo[design_key(d, names)] for d in designs])
+
+    def _penalised(self, rows) -> float:
+        if any(r["failed"] for r in rows):
+            return PENALTY_FAILED_MPA
+        value = aggregate([r["objective_MPa"] for r in rows], self.study.objective)
+        if not all(r["feasible"] for r in rows):
+            return PENALTY_INFEASIBLE_MPA + value
+        return value
+
+    def all_failed(self) -> bool:
+        """True if every design so far failed for some person (nothing to search)."""
+        return bool(self.memo) and all(v >= PENALTY_FAILED_MPA for v in self.memo.values())
+
+    def best(self) -> tuple[dict | None, float]:
+        if not self.memo:
+            return None, np.inf
+        key = min(self.memo, key=lambda k: (self.memo[k],))
+        names = self.study.names
+        for r in self.rows:
+            if design_key(r, names) == key:
+                return {n: r[n] for n in names}, self.memo[key]
+        return None, np.inf  # pragma: no cover
+
+
+def _search(prob: _Problem, study, fixed: dict) -> dict:
+    """Optimise the continuous and integer variables with the categorical ones fixed."""
+    from scipy import optimize
+
+    m = study.method
+    nums = [v for v in study.variables if v.kind != "categorical"]
+
+    def design(x) -> dict:
+        d = {**fixed, **{v.name: v.clip(xi) for v, xi in zip(nums, np.atleast_1d(x))}}
+        return {n: d[n] for n in study.names}
+
+    start = prob.nfev
+    info: dict = {"fixed": {k: canonical(v) for k, v in fixed.items()}}
+    if len(nums) == 1 and nums[0].kind == "continuous" and m.algorithm in ("auto", "brent"):
+        v = nums[0]
+        grid = np.linspace(v.lower, v.upper, m.prescan)
+        f = prob.values([design([x]) for x in grid])
+        if np.all(f >= PENALTY_FAILED_MPA):
+            info.update(algorithm="pre-scan", message="every pre-scan point failed: no "
+                                                      "search", evaluations=prob.nfev - start)
+            return info
+        i = int(np.argmin(f))
+        a, b = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+        res = optimize.minimize_scalar(lambda x: float(prob.values([design([x])])[0]),
+                                       bounds=(a, b), method="bounded",
+                                       options={"xatol": m.xatol * v.span})
+        info.update(algorithm="pre-scan + bounded Brent", bracket=[float(a), float(b)],
+                    message=str(res.message))
+    elif len(nums) == 1 and nums[0].kind == "integer" and len(nums[0].grid()) <= _EXHAUSTIVE:
+        prob.values([design([x]) for x in range(int(nums[0].lower), int(nums[0].upper) + 1)])
+        info.update(algorithm="every integer value", message="exhaustive")
+    else:
+        bounds = [(v.lower, v.upper) for v in nums]
+        integrality = [v.kind == "integer" for v in nums]
+        algorithm = "shgo" if m.algorithm == "shgo" else "differential_evolution"
+        if algorithm == "differential_evolution":
+            res = optimize.differential_evolution(
+                lambda X: prob.values([design(x) for x in np.asarray(X).T]), bounds,
+                maxiter=m.maxiter, popsize=m.popsize, polish=False, init="latinhypercube",
+                updating="deferred", vectorized=True, callback=lambda *a, **k: prob.all_failed(),
+                integrality=integrality if any(integrality) else None,
+                **_seed_kw(optimize.differential_evolution, m.seed))
+        else:
+            res = optimize.shgo(lambda x: float(prob.values([design(x)])[0]), bounds,
+                                n=max(16, 2 ** len(nums) * 4), iters=1,
+                                sampling_method="simplicial",
+                                options={"maxfev": m.maxiter * m.popsize * len(nums)})
+        info.update(algorithm=algorithm, message=str(res.message))
+        cont = [k for k, v in enumerate(nums) if v.kind == "continuous"]
+        if m.polish and cont:
+            best, _ = prob.best()
+            x0 = np.array([best[v.name] for v in nums], float) if best else np.asarray(res.x)
+            lo = np.array([nums[k].lower for k in cont])
+            span = np.array([nums[k].span for k in cont])
+
+            def polish(u):
+                x = x0.copy()
+                x[cont] = lo + np.clip(u, 0.0, 1.0) * span
+                return float(prob.values([design(x)])[0])
+
+            p = optimize.minimize(polish, (x0[cont] - lo) / span, method="Nelder-Mead",
+                                  bounds=[(0.0, 1.0)] * len(cont),
+                                  options={"xatol": m.xatol, "fatol": 1e-5,
+                                           "maxfev": 40 * len(cont) + 40})
+            info["polish"] = f"Nelder-Mead: {p.message}"
+    info["evaluations"] = prob.nfev - start
+    return info
+
+
+def run_optimize(task: Mapping) -> tuple[list[dict], dict]:
+    """Executor task: optimise ``task['persons']``' objective; returns (rows, info)."""
+    study = task["study"]
+    prob = _Problem(study, task["persons"], task.get("cache"), task["source"])
+    nums = [v for v in study.variables if v.kind != "categorical"]
+    searches = []
+    for fixed in _combos(study.variables):
+        if nums:
+            searches.append(_search(prob, study, fixed))
+        else:
+            prob.values([{n: fixed[n] for n in study.names}])
+    best, value = prob.best()
+    info = {"source": task["source"], "searches": searches, "evaluations": prob.nfev,
+            "best": None if best is None else {k: canonical(v) for k, v in best.items()},
+            "objective_MPa": None if not np.isfinite(value) else float(value)}
+    return prob.rows, info
+
+
+def sensitivity_designs(study, best: Mapping) -> list[dict]:
+    """Design points beside ``best`` along each variable: ± SENSITIVITY_STEP of the range
+    (± 1 for integers, inside the bounds), every other value of a categorical one."""
+    out = []
+    for v in study.variables:
+        if v.kind == "categorical":
+            values = [x for x in v.values if canonical(x) != canonical(best[v.name])]
+        else:
+            h = 1 if v.kind == "integer" else SENSITIVITY_STEP * v.span
+            values = [v.clip(best[v.name] - h), v.clip(best[v.name] + h)]
+            values = [x for x in dict.fromkeys(values) if x != best[v.name]]
+        out += [{**best, v.name: x} for x in values]
+    return [{n: d[n] for n in study.names} for d in out]
+
+
+# --------------------------------------------------------------------------- running
+
+
+def _progress(total: int, enabled: bool, desc: str, unit: str):
+    from tqdm import tqdm
+
+    return tqdm(total=total, disable=not enabled or not sys.stderr.isatty(), desc=desc,
+                unit=unit, leave=False)
+
+
+def _run_chunks(study, designs, source, cache, ex, store, progress) -> list[dict]:
+    """Every person x design, in chunks; results in (person, design) order."""
+    size = study.method.chunk_size
+    names = study.names
+    tasks, slots, done = [], [], {}
+    for pi, person in enumerate(study.population):
+        for start in range(0, len(designs), size):
+            chunk = designs[start:start + size]
+            ids = [case_id(study.eval_hash, person.key, d, names) for d in chunk]
+            if all(i in cache for i in ids):
+                done[(pi, start)] = [dict(cache[i]) for i in ids]
+                continue
+            sub = {i: cache[i] for i in ids if i in cache}
+            tasks.append({"study": study, "person": person, "designs": chunk,
+                          "source": source, "cache": sub})
+            slots.append((pi, start))
+    bar = _progress(sum(len(t["designs"]) for t in tasks), progress, study.name, "point")
+    try:
+        for i, rows in ex.map_unordered(run_points, tasks):
+            done[slots[i]] = rows
+            if store is not None:
+                store.flush(rows, study)
+            bar.update(len(rows))
+    finally:
+        bar.close()
+    return [r for key in sorted(done) for r in done[key]]
+
+
+def _run_optimize(study, cache, ex, store, progress) -> tuple[list[dict], dict]:
+    """The population's optimisation first, then every person's own (in parallel), each
+    reusing the population run's evaluations of that person."""
+    persons = study.population
+    common = {"study": study, "persons": persons, "source": "optimize", "cache": cache}
+    results: dict[int, tuple] = {}
+    bar = _progress(len(persons) + 1 if len(persons) > 1 else 1, progress, study.name,
+                    "optimisation")
+    try:
+        for _, res in ex.map_unordered(run_optimize, [common]):
+            results[0] = res
+            if store is not None:
+                store.flush(res[0], study)
+            bar.update(1)
+        tasks = []
+        if len(persons) > 1:
+            for p in persons:
+                own = {k: r for k, r in cache.items() if r.get("person") == p.label}
+                own.update({r["case_id"]: r for r in results[0][0] if r["person"] == p.label})
+                tasks.append({"study": study, "persons": (p,), "source": f"optimize: {p.label}",
+                              "cache": own})
+        for i, res in ex.map_unordered(run_optimize, tasks):
+            results[i + 1] = res
+            if store is not None:
+                store.flush(res[0], study)
+            bar.update(1)
+    finally:
+        bar.close()
+    rows = [r for i in sorted(results) for r in results[i][0]]
+    infos = [results[i][1] for i in sorted(results)]
+    info = {"optimisations": infos}
+    common = infos[0]["best"]
+    if common is not None:
+        best = next({n: r[n] for n in study.names} for r in results[0][0]
+                    if design_key(r, study.names) == tuple(common[n] for n in study.names))
+        extra = sensitivity_designs(study, best)
+        if extra:
+            rows += _run_chunks(study, extra, "sensitivity", cache, ex, store, False)
+    return rows, info
+
+
+def run_study(study, *, executor: str = "auto", workers: int | None = None,
+              address: str | None = None, reduced: bool = False,
+              results_path: str | Path | None = None, fresh: bool = False,
+              progress: bool = False) -> StudyResult:
+    """Run a study; returns its :class:`~harsim_opt.study.results.StudyResult`.
+
+    Parameters
+    ----------
+    study : Study
+        From :func:`harsim_opt.study.load_study`.
+    executor : {'auto', 'local', 'process', 'dask'}
+        Where tasks run (see :mod:`harsim_opt.study.executors`); ``workers`` processes,
+        ``address`` a Dask scheduler.
+    reduced : bool
+        Run :meth:`Study.reduced` (fewer people and points) instead.
+    results_path : path, optional
+        Without suffix: the table is written to ``<path>.csv`` and ``<path>.parquet``,
+        chunks are flushed to ``<path>.parts/`` while running; rows already there (or in
+        ``<path>.parquet`` from an earlier run of the same study) are reused unless
+        ``fresh``.
+    progress : bool
+        Show a progress bar (only on a terminal).
+    """
+    if reduced and not study.is_reduced:
+        study = study.reduced()
+    t0 = time.perf_counter()
+    store, cache = None, {}
+    if results_path is not None:
+        results_path = Path(results_path)
+        store = ResultStore(results_path.with_name(results_path.name + ".parts"))
+        if fresh:
+            store.clear()
+        else:
+            cache = store.load(also=[results_path.with_name(results_path.name + ".parquet")])
+    m = study.method
+    if m.kind == "optimize":
+        n_tasks = len(study.population) + 1
+    else:
+        designs = sweep_designs(study)
+        n_tasks = len(study.population) * -(-len(designs) // m.chunk_size)
+    with make_executor(executor, workers, address, n_tasks=n_tasks) as ex:
+        if m.kind == "optimize":
+            rows, info = _run_optimize(study, cache, ex, store, progress)
+        else:
+            rows = _run_chunks(study, designs, m.kind, cache, ex, store, progress)
+            info = {"designs": len(designs)}
+        info["executor"] = ex.describe()
+    table = to_frame(rows, study)
+    table = table.drop_duplicates(subset="case_id", keep="first").reset_index(drop=True)
+    info.update(method=m.kind, seed=m.seed, elapsed_s=time.perf_counter() - t0,
+                reused=int(sum(1 for r in rows if r["case_id"] in cache)))
+    result = derive(study, table, info)
+    if results_path is not None:
+        csv = results_path.with_name(results_path.name + ".csv")
+        parquet = results_path.with_name(results_path.name + ".parquet")
+        write_table(table, csv, parquet)
+        store.clear()
+        result.paths.update(csv=csv, parquet=parquet)
+    return result

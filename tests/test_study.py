@@ -1,0 +1,366 @@
+"""Study files: format, templates and expressions, populations, and bad input.
+
+Malformed study files must give one-line InputErrors naming the file, the field (with its
+line), the value and what is allowed; through the CLI, exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import textwrap
+
+import pytest
+
+from harsim_opt.errors import HarsimError, InputError
+from harsim_opt.study import default_population, expr, load_study, parse_person
+from harsim_opt.study.locate import KeyLocator
+from harsim_opt.study.spec import deep_merge
+
+#: Test-only template: explicit angles computed from the table height and the person's
+#: elbow height (not a product feature: the product predicts postures from the task).
+#: Explicit angles from the table height and the person's elbow height (a test device;
+#: LUMBAR lacks its closing quote so that a term can be appended in the template).
+LUMBAR = '"max(0, (${person.elbow_height} - 0.05 - ${table_height}) * 150)'
+ARMS = '"max(0, (${table_height} - ${person.elbow_height} + 0.25) * 250)"'
+
+GOOD = textwrap.dedent("""\
+    [study]
+    name = "table_test"
+    description = "explicit-angle test study"
+
+    [population]
+    people = ["female P5", "male P95"]
+
+    [scenario.posture]
+    base = "standing"
+    spine_deg = { lumbar = [LUMBAR", 0, 0] }
+    joints_deg = { shoulder_flexion_l = 30, shoulder_flexion_r = 30 }
+
+    [[scenario.load]]
+    segment = "hand_l"
+    point = "grip_l"
+    mass_kg = 2.5
+
+    [variables.table_height]
+    min = 0.6
+    max = 1.3
+    unit = "m"
+
+    [method]
+    kind = "sweep"
+    points = 5
+    """).replace("LUMBAR", LUMBAR).replace("ARMS", ARMS)
+
+
+def write(tmp_path, text: str, name: str = "study.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def cli(argv: list[str]) -> int:
+    """``harsim-opt ...`` through harsim_opt.cli once ``run``/``new`` are registered there,
+    else through an argparse wrapper that handles errors the same way."""
+    from harsim_opt import cli as main_cli
+    from harsim_opt.study.commands import cmd_new, cmd_run, configure_new, configure_run
+
+    if "run" in main_cli.COMMANDS and "new" in main_cli.COMMANDS:
+        return main_cli.main(argv)
+    parser = argparse.ArgumentParser(prog="harsim-opt")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, conf, func in (("run", configure_run, cmd_run), ("new", configure_new, cmd_new)):
+        p = sub.add_parser(name)
+        conf(p)
+        p.set_defaults(func=func)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except HarsimError as exc:
+        print(f"harsim-opt {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"harsim-opt {args.command}: error: {exc.filename}: {exc.strerror}",
+              file=sys.stderr)
+        return 2
+
+
+# --------------------------------------------------------------------------- good files
+
+
+def test_good_study_parses(tmp_path):
+    s = load_study(write(tmp_path, GOOD))
+    assert s.name == "table_test"
+    assert [p.label for p in s.population] == ["female P5", "male P95"]
+    v = s.variable("table_height")
+    assert (v.kind, v.lower, v.upper, v.unit) == ("continuous", 0.6, 1.3, "m")
+    assert v.grid(5) == pytest.approx([0.6, 0.775, 0.95, 1.125, 1.3])
+    assert v.grid(5)[-1] == 1.3
+    assert s.method.kind == "sweep" and s.objective.aggregate == "worst"
+    assert not s.task_based
+
+
+def test_fill_substitutes_variables_and_person_dimensions(tmp_path):
+    s = load_study(write(tmp_path, GOOD))
+    p = s.population[0]
+    elbow = p.references()["person.elbow_height"]
+    data = s.fill({"table_height": 0.7}, p)
+    assert data["posture"]["spine_deg"]["lumbar"][0] == pytest.approx(
+        max(0.0, (elbow - 0.05 - 0.7) * 150))
+    assert data["load"][0]["mass_kg"] == 2.5
+    assert "${" in s.template["posture"]["spine_deg"]["lumbar"][0]  # template untouched
+
+
+def test_default_population_is_p5_woman_to_p95_man():
+    pop = default_population()
+    assert [p.label for p in pop] == ["female P5", "female P50", "female P95", "male P5",
+                                      "male P50", "male P95"]
+    assert all(p.mass_percentile == 50 for p in pop)
+    assert pop[0].stature_m < pop[2].stature_m < pop[5].stature_m
+
+
+def test_population_grid_and_people(tmp_path):
+    text = GOOD.replace('people = ["female P5", "male P95"]', textwrap.dedent("""\
+        sexes = ["male"]
+        stature_percentiles = [10, 90]
+        mass_percentiles = "same"
+        age_groups = ["20+", "60-69"]
+        people = ["female P50 mass P75"]
+        [[population.person]]
+        label = "operator A"
+        sex = "m"
+        stature_m = 1.80
+        mass_kg = 85"""))
+    s = load_study(write(tmp_path, text))
+    labels = [p.label for p in s.population]
+    assert labels == ["male P10", "male P90", "male P10 60-69", "male P90 60-69",
+                      "female P50 mass P75", "operator A"]
+    assert s.population[0].mass_percentile == 10
+    assert s.population[-1].stature_m == 1.80 and s.population[-1].sex == "male"
+
+
+def test_parse_person_labels():
+    p = parse_person("woman P5")
+    assert (p.sex, p.stature_percentile, p.mass_percentile, p.label) == (
+        "female", 5.0, 50.0, "female P5")
+    assert parse_person("male P95 mass P75").mass_percentile == 75.0
+    with pytest.raises(InputError, match="female P5"):
+        parse_person("tall man")
+
+
+def test_reduced_study_takes_extremes_and_fewer_points(tmp_path):
+    s = load_study(write(tmp_path, GOOD.replace('people = ["female P5", "male P95"]',
+                                                "stature_percentiles = [5, 50, 95]")
+                         .replace("points = 5", "points = 21")))
+    r = s.reduced()
+    assert [p.label for p in r.population] == ["female P5", "male P95"]
+    assert r.method.points == 5 and r.is_reduced
+
+
+def test_categorical_when_patches_merge(tmp_path):
+    text = GOOD + textwrap.dedent("""\
+        [variables.hands]
+        values = ["one", "both"]
+        [[variables.hands.when.both.load]]
+        segment = "hand_r"
+        point = "grip_r"
+        mass_kg = 2.5
+        [variables.hands.when.both.posture]
+        base = "standing"
+        """)
+    s = load_study(write(tmp_path, text))
+    p = s.population[0]
+    one = s.fill({"table_height": 0.9, "hands": "one"}, p)
+    both = s.fill({"table_height": 0.9, "hands": "both"}, p)
+    assert len(one["load"]) == 1 and len(both["load"]) == 2  # arrays of tables append
+    assert both["posture"]["spine_deg"] == one["posture"]["spine_deg"]  # tables merge
+
+
+def test_deep_merge_rules():
+    base = {"a": {"x": 1, "y": 2}, "l": [{"k": 1}], "v": [1, 2]}
+    deep_merge(base, {"a": {"y": 3}, "l": [{"k": 2}], "v": [9]})
+    assert base == {"a": {"x": 1, "y": 3}, "l": [{"k": 1}, {"k": 2}], "v": [9]}
+
+
+# --------------------------------------------------------------------------- expressions
+
+
+def test_expressions_evaluate_safely():
+    vals = {"h": 0.9, "person.elbow_height": 1.05, "s": "squat"}
+    assert expr.evaluate("${h}", vals) == 0.9
+    assert expr.evaluate("${s}", vals) == "squat"  # a whole reference keeps its type
+    assert expr.evaluate("${h} - 0.02", vals) == pytest.approx(0.88)
+    assert expr.evaluate("(${person.elbow_height} - ${h}) * 100", vals) == pytest.approx(15)
+    assert expr.evaluate("max(0, -${h}) + abs(-2) / 4", vals) == pytest.approx(0.5)
+    for bad in ("__import__('os').system('true')", "${h} ** 2", "${h}.real", "open('x')",
+                "${h} if 1 else 2", "[1][0]", "${h} -", "lambda: 1"):
+        with pytest.raises(InputError):
+            expr.evaluate(bad if "${" in bad else bad + " + ${h}", vals)
+    with pytest.raises(InputError, match="not a number"):
+        expr.evaluate("${s} + 1", vals)
+    with pytest.raises(InputError, match="divides by zero"):
+        expr.evaluate("${h} / 0", vals)
+    with pytest.raises(InputError, match="unknown reference"):
+        expr.evaluate("${nope} + 1", vals)
+
+
+def test_locator_finds_nested_fields():
+    text = textwrap.dedent("""\
+        [study]
+        name = "x"
+        [variables.a]
+        min = 1
+        [[constraint]]
+        kind = "balance"
+        [[constraint]]
+        kind = "max_idp"
+        max_MPa = 2
+        [scenario.posture]
+        joints_deg = { elbow_flexion_l = 10, shoulder_flexion_l = "${a}" }
+        desc = \"\"\"
+        min = 3
+        \"\"\"
+        [[scenario.load]]
+        mass_kg = 1
+        [[scenario.load]]
+        mass_kg = 2
+        """)
+    loc = KeyLocator(text)
+    assert loc.line("variables.a.min") == 4
+    assert loc.line("constraint[1].max_MPa") == 9
+    assert loc.line("constraint[1].kind") == 8
+    assert loc.line("scenario.posture.joints_deg.shoulder_flexion_l") == 11
+    assert loc.line("scenario.load[1].mass_kg") == 18
+    assert loc.line("variables.a.max") == 3  # missing key: its table's header
+    assert loc.line("nothing.here") is None
+
+
+# --------------------------------------------------------------------------- bad input
+
+BAD = [
+    ("wrong type", GOOD.replace("min = 0.6", 'min = "low"'),
+     "variables.table_height.min", 19, "must be a number"),
+    ("unknown key", GOOD.replace("unit = \"m\"", "unit = \"m\"\nmaxx = 2"),
+     "variables.table_height.maxx", 22, "unknown key"),
+    ("bounds reversed", GOOD.replace("min = 0.6", "min = 1.4"),
+     "variables.table_height.max", 20, "must be greater than min"),
+    ("unknown method", GOOD.replace('kind = "sweep"', 'kind = "anneal"'),
+     "method.kind", 24, "must be one of optimize, sweep, rank"),
+    ("unknown algorithm", GOOD.replace('kind = "sweep"', 'kind = "optimize"\n'
+                                       'algorithm = "annealing"'),
+     "method.algorithm", 25, "must be one of auto, brent"),
+    ("empty population", GOOD.replace('people = ["female P5", "male P95"]', "sexes = []"),
+     "population.sexes", 6, "is empty"),
+    ("empty people", GOOD.replace('people = ["female P5", "male P95"]', "people = []"),
+     "population", 5, "is empty"),
+    ("unknown reference", GOOD.replace("${table_height}", "${tabel_height}"),
+     "scenario.posture.spine_deg.lumbar[0]", 10, "unknown reference ${tabel_height}"),
+    ("unused variable", GOOD.replace("[method]", "[variables.seat]\nmin = 0.4\nmax = 0.5\n"
+                                     "[method]"),
+     "variables.seat", 23, "is not used"),
+    ("bad scenario value", GOOD.replace('base = "standing"', 'base = "kneeling"'),
+     "scenario.posture.base", 9, "must be one of standing"),
+    ("subject in template", GOOD.replace("[scenario.posture]",
+                                         "[scenario.subject]\nsex = \"male\"\n"
+                                         "[scenario.posture]"),
+     "scenario.subject", 8, "the [population] supplies the subjects"),
+    ("unknown level", GOOD + '[objective]\nlevels = ["L6/L7"]\n',
+     "objective.levels", 27, "unknown spinal level"),
+    ("constraint without limit", GOOD + '[[constraint]]\nkind = "max_joint_moment"\n'
+                                        'joint = "shoulder"\n',
+     "constraint[0].max_Nm", 26, "is required"),
+    ("unknown constraint", GOOD + '[[constraint]]\nkind = "comfort"\n',
+     "constraint[0].kind", 27, "must be one of max_joint_moment"),
+    ("top-level typo", GOOD + "[objectve]\naggregate = \"worst\"\n",
+     "objectve", 26, "unknown key"),
+    ("bad percentile", GOOD + "[objective]\npercentile = 120\n",
+     "objective.percentile", 27, "must be <= 100"),
+]
+
+
+@pytest.mark.parametrize("case, text, field, line, allowed", BAD, ids=[b[0] for b in BAD])
+def test_bad_study_files_name_file_field_line_value(tmp_path, case, text, field, line, allowed):
+    path = write(tmp_path, text)
+    with pytest.raises(InputError) as info:
+        load_study(path)
+    exc = info.value
+    assert exc.field == field
+    assert exc.source == str(path)
+    assert exc.line == line, (case, str(exc))
+    assert allowed in exc.allowed
+    msg = str(exc)
+    assert "\n" not in msg and msg.startswith(f"{path}, line {line}: {field} = ")
+
+
+def test_unknown_handling_strategy(tmp_path):
+    pytest.importorskip("harsim_opt.posture")
+    from harsim_opt.study.templates import render_study
+
+    text = render_study("handling-strategies").replace('"semi-squat"', '"levitate"')
+    path = write(tmp_path, text)
+    with pytest.raises(InputError) as info:
+        load_study(path)
+    assert info.value.field == "variables.strategy.values"
+    assert info.value.value == "levitate"
+    assert "unknown handling strategy" in info.value.allowed
+    assert info.value.line is not None
+
+
+def test_toml_syntax_error_has_line(tmp_path):
+    path = write(tmp_path, GOOD.replace("min = 0.6", "min = = 0.6"))
+    with pytest.raises(InputError) as info:
+        load_study(path)
+    assert info.value.line == 19 and info.value.field == "TOML"
+
+
+@pytest.mark.parametrize("case", ["wrong type", "unknown key", "bounds reversed",
+                                  "unknown method", "empty population"])
+def test_bad_study_through_cli_one_line_exit_2(tmp_path, capsys, case):
+    text = next(b[1] for b in BAD if b[0] == case)
+    path = write(tmp_path, text)
+    rc = cli(["run", str(path), "--out", str(tmp_path / "r.html"), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("harsim-opt run: error: ")
+    assert str(path) in lines[0] and "line" in lines[0]
+    assert not (tmp_path / "r.html").exists()
+
+
+def test_missing_file_through_cli(tmp_path, capsys):
+    rc = cli(["run", str(tmp_path / "nope.toml"), "--quiet"])
+    assert rc == 2
+    assert "nope.toml" in capsys.readouterr().err
+
+
+def test_bad_cli_options(tmp_path, capsys):
+    path = write(tmp_path, GOOD)
+    assert cli(["run", str(path), "--executor", "cloud", "--quiet",
+                "--out", str(tmp_path / "r.html")]) == 2
+    assert "--executor = 'cloud'" in capsys.readouterr().err
+    assert cli(["run", str(path), "--out", str(tmp_path / "r.txt"), "--quiet"]) == 2
+    assert cli(["new", "--task", "dancing", "--no-run", "--out-study",
+                str(tmp_path / "x.toml")]) == 2
+    assert "must be one of workstation-height" in capsys.readouterr().err
+    assert cli(["new", "--task", "workstation-height", "--variable", "table_height=1.2:0.7",
+                "--no-run", "--out-study", str(tmp_path / "x.toml")]) == 2
+    assert cli(["new", "--task", "workstation-height", "--population", "giant P5",
+                "--no-run", "--out-study", str(tmp_path / "x.toml")]) == 2
+
+
+def test_example_studies_parse():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "studies"
+    names = ["workstation_height", "handling_strategies", "support_placement",
+             "seated_workstation"]
+    for name in names:
+        s = load_study(root / f"{name}.toml")
+        assert s.name == name and s.task_based
+        assert [p.label for p in s.reduced().population] == (
+            ["male P50"] if name == "seated_workstation" else ["female P5", "male P95"])
+    ws = load_study(root / "workstation_height.toml")
+    assert ws.variable("table_height").role == "work_surface_height"
+    hs = load_study(root / "handling_strategies.toml")
+    assert hs.method.kind == "rank"
+    assert set(hs.variable("strategy").values) == {"stoop", "squat", "semi-squat", "supported"}

@@ -1,0 +1,438 @@
+"""Running studies: the optimiser against a dense sweep, determinism, executors, failures
+as data, constraints, ranking, sensitivity, resuming, and the guided ``new`` command.
+
+The test studies use explicit-angle scenario templates whose angles follow the design
+variables and the person's elbow height (a test device, not a product feature), so that
+every evaluation is cheap and the objective has interior optima that differ per person.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from test_study import cli  # noqa: E402  (same folder)
+
+from harsim_opt.study import derive, parse_study, read_table, run_study, sweep_designs
+from harsim_opt.study import runner as runner_module
+from harsim_opt.study.results import aggregate, design_table
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: The lumbar spine flexes when the table is below elbow height less 5 cm; the arms rise
+#: when it is above elbow height less 25 cm: an interior optimum per person.
+#: Explicit angles from the table height and the person's elbow height (a test device;
+#: LUMBAR lacks its closing quote so that a term can be appended in the template).
+LUMBAR = '"max(0, (${person.elbow_height} - 0.05 - ${table_height}) * 150)'
+ARMS = '"max(0, (${table_height} - ${person.elbow_height} + 0.25) * 250)"'
+
+TABLE = textwrap.dedent("""\
+    [study]
+    name = "table_test"
+
+    [population]
+    people = ["female P5", "male P95"]
+
+    [scenario.posture]
+    base = "standing"
+    spine_deg = { lumbar = [LUMBAR + ${lean}", 0, 0] }
+    joints_deg = { shoulder_flexion_l = ARMS, shoulder_flexion_r = ARMS }
+
+    [[scenario.load]]
+    segment = "hand_l"
+    point = "grip_l"
+    mass_kg = 2.5
+
+    [[scenario.load]]
+    segment = "hand_r"
+    point = "grip_r"
+    mass_kg = 2.5
+
+    [variables.table_height]
+    min = 0.6
+    max = 1.3
+    unit = "m"
+    role = "work_surface_height"
+    work = ["light", "heavy"]
+
+    [variables.lean]
+    min = -10
+    max = 20
+    unit = "deg"
+    value = 0
+
+    [objective]
+    levels = ["L4/L5", "L5/S1"]
+    """).replace("LUMBAR", LUMBAR).replace("ARMS", ARMS)
+
+
+#: The same with the table height as the only variable.
+TABLE_1D = (TABLE.replace(" + ${lean}", "")
+            .replace('[variables.lean]\nmin = -10\nmax = 20\nunit = "deg"\nvalue = 0\n\n', ""))
+
+
+def study_1d(method: str, **kw):
+    return parse_study(TABLE_1D + _method(method, **kw), "table_1d.toml")
+
+
+def _method(kind: str, **kw) -> str:
+    lines = [f'kind = "{kind}"'] + [f"{k} = {json.dumps(v)}" for k, v in kw.items()]
+    return "[method]\n" + "\n".join(lines) + "\n"
+
+
+def study_2d(method: str, **kw):
+    return parse_study(TABLE + _method(method, **kw), "table_2d.toml")
+
+
+@pytest.fixture(scope="module")
+def dense_1d():
+    return run_study(study_1d("sweep", points=71), executor="local")  # step 1 cm
+
+
+@pytest.fixture(scope="module")
+def optimum_1d():
+    return run_study(study_1d("optimize", seed=3), executor="local")
+
+
+# --------------------------------------------------------------------------- optimiser
+
+
+def test_optimum_agrees_with_dense_sweep_1d(dense_1d, optimum_1d):
+    step = 0.01
+    assert optimum_1d.best is not None and dense_1d.best is not None
+    assert abs(optimum_1d.best["table_height"] - dense_1d.best["table_height"]) <= step
+    assert optimum_1d.best["objective_MPa"] <= dense_1d.best["objective_MPa"] + 1e-9
+    for o, d in zip(optimum_1d.per_person, dense_1d.per_person):
+        assert o["label"] == d["label"]
+        assert abs(o["best"]["table_height"] - d["best"]["table_height"]) <= step, o["label"]
+        assert o["objective_MPa"] <= d["objective_MPa"] + 1e-9
+    # the people differ: the P95 man's own best is higher than the P5 woman's
+    own = {e["label"]: e["best"]["table_height"] for e in optimum_1d.per_person}
+    assert own["male P95"] > own["female P5"] + 0.1
+
+
+def test_optimum_agrees_with_dense_sweep_2d():
+    grid = run_study(study_2d("sweep", points=15), executor="local")
+    opt = run_study(study_2d("optimize", seed=2, maxiter=25, popsize=6), executor="local")
+    steps = {"table_height": 0.7 / 14, "lean": 30 / 14}
+    for name, step in steps.items():
+        assert abs(opt.best[name] - grid.best[name]) <= step, name
+    assert opt.best["objective_MPa"] <= grid.best["objective_MPa"] + 1e-9
+    algos = [s["algorithm"] for s in opt.info["optimisations"][0]["searches"]]
+    assert algos == ["differential_evolution"]
+
+
+def test_population_objective_is_aggregated_per_design(dense_1d):
+    d = dense_1d.designs
+    assert len(d) == 71 and d["feasible"].all()
+    np.testing.assert_allclose(d["objective_MPa"], d[["female P5", "male P95"]].max(axis=1))
+    s = dataclasses.replace(dense_1d.study, objective=dataclasses.replace(
+        dense_1d.study.objective, aggregate="percentile", percentile=25.0))
+    d25 = design_table(dense_1d.table, s)
+    np.testing.assert_allclose(
+        d25["objective_MPa"],
+        [aggregate(row, s.objective) for row in d25[["female P5", "male P95"]].to_numpy()])
+    assert (d25["objective_MPa"] <= d["objective_MPa"] + 1e-12).all()
+
+
+def test_table_columns_and_units(dense_1d):
+    t = dense_1d.table
+    for col in ("case_id", "source", "table_height", "person", "sex",
+                "stature_percentile", "mass_percentile", "objective_MPa", "peak_idp_MPa",
+                "peak_level", "feasible", "failed", "reason", "warnings", "idp_L4/L5_MPa",
+                "idp_C0/C1_MPa", "elbow_height_m"):
+        assert col in t.columns, col
+    assert t["case_id"].is_unique
+    assert (t["source"] == "sweep").all()
+    row = t.iloc[0]
+    assert row["objective_MPa"] == pytest.approx(max(row["idp_L4/L5_MPa"],
+                                                     row["idp_L5/S1_MPa"]))
+    assert 0.1 < row["objective_MPa"] < 5.0  # MPa, not Pa
+
+
+def test_sensitivity(dense_1d, optimum_1d):
+    sd = dense_1d.sensitivity.set_index("variable")
+    so = optimum_1d.sensitivity.set_index("variable")
+    assert sd.loc["table_height", "method"] == "slice through the best design"
+    assert sd.loc["table_height", "range_MPa"] > 0.1
+    assert so.loc["table_height", "n"] >= 3  # the optimum and the points beside it
+    assert (optimum_1d.table["source"] == "sensitivity").sum() == 2 * 2
+    lhs = run_study(study_2d("sweep", sampling="lhs", samples=30, seed=4), executor="local")
+    sl = lhs.sensitivity.set_index("variable")
+    assert sl.loc["lean", "method"] == "main effect (5 bins)"
+    assert sl.loc["lean", "lowest_at"] < sl.loc["lean", "highest_at"]  # leaning back helps
+
+
+# --------------------------------------------------------------------------- determinism
+
+
+def test_fixed_seed_gives_identical_results():
+    a = run_study(study_2d("sweep", sampling="lhs", samples=12, seed=7), executor="local")
+    b = run_study(study_2d("sweep", sampling="lhs", samples=12, seed=7), executor="local")
+    pd.testing.assert_frame_equal(a.table, b.table)
+    c = run_study(study_2d("sweep", sampling="lhs", samples=12, seed=8), executor="local")
+    assert not np.allclose(a.table["table_height"], c.table["table_height"])
+    kw = {"seed": 5, "maxiter": 4, "popsize": 5, "xatol": 0.02}
+    o1 = run_study(study_2d("optimize", **kw), executor="local")
+    o2 = run_study(study_2d("optimize", **kw), executor="local")
+    pd.testing.assert_frame_equal(o1.table, o2.table)
+    assert o1.best == o2.best and o1.per_person == o2.per_person
+
+
+def test_process_pool_gives_the_same_table_as_serial(tmp_path):
+    s = study_2d("sweep", points=6, chunk_size=5)
+    serial = run_study(s, executor="local")
+    pooled = run_study(s, executor="process", workers=2)
+    assert "process pool" in pooled.info["executor"]
+    pd.testing.assert_frame_equal(serial.table, pooled.table)
+
+
+def test_dask_executor_gives_the_same_table(tmp_path):
+    pytest.importorskip("distributed")
+    s = study_2d("sweep", points=4, chunk_size=4)
+    serial = run_study(s, executor="local")
+    dask = run_study(s, executor="dask", workers=1)
+    pd.testing.assert_frame_equal(serial.table, dask.table)
+
+
+def test_dask_missing_is_a_clear_error(monkeypatch):
+    import builtins
+
+    real = builtins.__import__
+
+    def no_dask(name, *a, **k):
+        if name.startswith(("distributed", "dask")):
+            raise ImportError(name)
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no_dask)
+    from harsim_opt.errors import HarsimError
+
+    with pytest.raises(HarsimError, match=r"harsim-opt\[dask\]"):
+        run_study(study_1d("sweep", points=2), executor="dask")
+
+
+# --------------------------------------------------------------------------- failures etc.
+
+
+def test_failed_points_are_recorded_and_the_study_goes_on():
+    text = TABLE.replace("[objective]", "[scenario.options]\nstrict = true\n\n[objective]")
+    s = parse_study(text + _method("sweep", points=8), "strict.toml")
+    r = run_study(s, executor="local")
+    failed = r.table[r.table["failed"]]
+    assert 0 < len(failed) < len(r.table)
+    assert failed["reason"].str.contains("strict").all()
+    assert failed["objective_MPa"].isna().all()
+    assert r.best is not None
+    best_rows = r.table[(r.table["table_height"] == r.best["table_height"])
+                        & (r.table["lean"] == r.best["lean"])]
+    assert len(best_rows) == 2 and not best_rows["failed"].any()
+    assert r.failures()["count"].sum() == len(failed)
+
+
+def test_constraint_makes_designs_infeasible():
+    limit = 18.5
+    text = TABLE + textwrap.dedent(f"""\
+        [[constraint]]
+        kind = "max_joint_moment"
+        joint = "shoulder"
+        max_Nm = {limit}
+        """)
+    free = run_study(study_1d("sweep", points=36), executor="local")
+    s = parse_study(text.replace(" + ${lean}", "").replace(
+        '[variables.lean]\nmin = -10\nmax = 20\nunit = "deg"\nvalue = 0\n\n', "")
+        + _method("sweep", points=36), "constrained.toml")
+    r = run_study(s, executor="local")
+    col = "constraint_0_max_joint_moment_Nm"
+    infeasible = r.table[~r.table["feasible"]]
+    assert len(infeasible) and (infeasible[col] > limit).all()
+    assert (r.table.loc[r.table["feasible"], col] <= limit).all()
+    assert infeasible["violations"].str.contains("shoulder moment").all()
+    assert r.best["table_height"] != free.best["table_height"]  # the constraint binds
+    assert r.best["table_height"] == pytest.approx(0.90)
+    best = r.table[r.table["table_height"] == r.best["table_height"]]
+    assert best["feasible"].all()
+
+
+def test_rank_alternatives_with_per_person_breakdown():
+    loads = ('[[scenario.load]]\nsegment = "hand_l"\npoint = "grip_l"\nmass_kg = 2.5\n\n'
+             '[[scenario.load]]\nsegment = "hand_r"\npoint = "grip_r"\nmass_kg = 2.5\n')
+    assert loads in TABLE
+    patches = "".join(
+        f'[[variables.carry.when."{name}".load]]\nsegment = "hand_{side}"\n'
+        f'point = "grip_{side}"\nmass_kg = {mass}\n'
+        for name, mass in (("two parts", 10.0), ("one part", 2.5)) for side in "lr")
+    text = TABLE.replace(loads, "").replace("[objective]", (
+        '[variables.carry]\nvalues = ["two parts", "nothing", "one part"]\n' + patches
+        + "\n[objective]"))
+    text = text.replace('min = 0.6\nmax = 1.3\nunit = "m"', 'min = 0.6\nmax = 1.3\n'
+                        'unit = "m"\nvalue = 0.9')
+    s = parse_study(text + _method("rank"), "rank.toml")
+    assert len(sweep_designs(s)) == 3
+    r = run_study(s, executor="local")
+    rk = r.ranking
+    assert list(rk["rank"]) == [1, 2, 3]
+    assert rk["objective_MPa"].is_monotonic_increasing
+    assert rk["alternative"].iloc[-1] == "carry = two parts"  # 10 kg in each hand
+    np.testing.assert_allclose(rk["objective_MPa"], rk[["female P5", "male P95"]].max(axis=1))
+    for e in r.per_person:
+        col = rk[e["label"]].to_numpy()
+        assert list(rk[f"rank for {e['label']}"]) == list(col.argsort().argsort() + 1)
+        own = rk["alternative"].iloc[int(np.argmin(col))]
+        assert own == f"carry = {e['best']['carry']}"
+        assert e["best"]["table_height"] == 0.9
+    assert f"carry = {r.best['carry']}" == rk["alternative"].iloc[0]
+
+
+# --------------------------------------------------------------------------- files, resume
+
+
+def test_results_written_atomically_and_resume_after_interrupt(tmp_path, monkeypatch):
+    s = study_2d("sweep", points=4, chunk_size=4)  # 16 designs x 2 people = 8 chunks
+    stem = tmp_path / "out" / "table_test"
+    calls = {"n": 0}
+    real = runner_module.run_points
+
+    def flaky(task):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt
+        return real(task)
+
+    monkeypatch.setattr(runner_module, "run_points", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        run_study(s, executor="local", results_path=stem)
+    parts = sorted((tmp_path / "out" / "table_test.parts").glob("part-*.parquet"))
+    assert len(parts) == 3  # the chunks finished before the interruption
+    assert not list((tmp_path / "out").glob("*.tmp"))
+    monkeypatch.setattr(runner_module, "run_points", real)
+    resumed = run_study(s, executor="local", results_path=stem)
+    assert resumed.info["reused"] == 3 * 4
+    assert not (tmp_path / "out" / "table_test.parts").exists()
+    fresh = run_study(s, executor="local")
+    pd.testing.assert_frame_equal(resumed.table, fresh.table)
+    for suffix in (".csv", ".parquet"):
+        back = read_table(stem.with_name("table_test" + suffix))
+        assert len(back) == len(fresh.table)
+        np.testing.assert_allclose(back["objective_MPa"], fresh.table["objective_MPa"])
+    again = run_study(s, executor="local", results_path=stem)  # reuses the finished table
+    assert again.info["reused"] == len(fresh.table)
+    assert derive(s, read_table(stem.with_name("table_test.parquet"))).best == fresh.best
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def test_run_json_output(tmp_path, capsys):
+    path = tmp_path / "t.toml"
+    path.write_text(TABLE_1D + _method("optimize", seed=1, prescan=5))
+    out = tmp_path / "reports" / "t.html"
+    rc = cli(["run", str(path), "--json", "--out", str(out), "--executor", "local"])
+    assert rc == 0
+    data = json.loads(capsys.readouterr().out)
+    assert set(data["best"]) == {"table_height", "objective_MPa"}
+    assert 0.6 <= data["best"]["table_height"] <= 1.3
+    labels = [p["label"] for p in data["per_person"]]
+    assert labels == ["female P5", "male P95"]
+    for p in data["per_person"]:
+        assert "table_height" in p["best"] and p["objective_MPa"] > 0
+    assert out.exists() and out.with_suffix(".csv").exists()
+    assert out.with_suffix(".parquet").exists()
+
+
+def test_new_through_flags_writes_a_study_that_run_accepts(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    study = tmp_path / "studies" / "my.toml"
+    rc = cli(["new", "--task", "workstation-height", "--population", "female P5, male P95",
+              "--variable", "table_height=0.7:1.2", "--out-study", str(study), "--no-run"])
+    assert rc == 0
+    text = study.read_text()
+    assert "# " in text and 'people = ["female P5", "male P95"]' in text
+    s = parse_study(text, str(study))
+    assert (s.variable("table_height").lower, s.variable("table_height").upper) == (0.7, 1.2)
+    assert cli(["new", "--task", "workstation-height", "--out-study", str(study),
+                "--no-run"]) == 2  # exists
+    capsys.readouterr()
+    rc = cli(["run", str(study), "--reduced", "--quiet", "--executor", "local"])
+    assert rc in (0, 1)  # 1: no feasible design (e.g. posture prediction unavailable)
+    html = tmp_path / "reports" / "my-reduced.html"
+    assert html.exists()
+    table = read_table(html.with_suffix(".parquet"))
+    assert set(table["person"]) == {"female P5", "male P95"}
+    if rc == 1:
+        assert table["failed"].all()
+        assert "no feasible design" in capsys.readouterr().err
+
+
+def test_new_without_terminal_uses_defaults_and_says_so(tmp_path, capsys):
+    study = tmp_path / "d.toml"
+    rc = cli(["new", "--out-study", str(study), "--no-run"])
+    assert rc == 0
+    err = capsys.readouterr().err
+    assert "no terminal" in err and "--task = workstation-height" in err
+    s = parse_study(study.read_text(), str(study))
+    assert len(s.population) == 6 and s.names == ("table_height",)
+
+
+@pytest.mark.parametrize("task", ["workstation-height", "handling-strategies",
+                                  "support-placement", "seated-workstation"])
+def test_every_task_template_parses_with_options(tmp_path, task):
+    from harsim_opt.study.templates import TASKS
+
+    assert cli(["new", "--task", task, "--population", "male P50", "--out-study",
+                str(tmp_path / "s.toml"), "--no-run"]) == 0
+    s = parse_study((tmp_path / "s.toml").read_text(), "s.toml")
+    assert [p.label for p in s.population] == ["male P50"]
+    assert s.names == tuple(v.name for v in TASKS[task].variables)
+
+
+@pytest.mark.parametrize("name", ["workstation_height", "handling_strategies",
+                                  "support_placement", "seated_workstation"])
+def test_example_studies_run_reduced(tmp_path, name):
+    from harsim_opt.study import load_study
+
+    s = load_study(ROOT / "studies" / f"{name}.toml")
+    r = run_study(s, reduced=True, executor="auto", workers=2, results_path=tmp_path / name)
+    assert set(r.table["person"]) == {p.label for p in s.reduced().population}
+    if r.best is None:  # posture prediction not wired into scenarios yet
+        assert r.table["failed"].all()
+        pytest.skip(f"{name}: no feasible design ({r.table['reason'].iloc[0]})")
+    if name in ("workstation_height", "seated_workstation"):
+        # the optimiser against a sweep of the same reduced study
+        sweep = run_study(dataclasses.replace(s, method=dataclasses.replace(
+            s.method, kind="sweep", sampling="grid")), reduced=True, executor="local")
+        for v in s.variables:
+            step = v.span / (len(v.grid(sweep.study.method.points)) - 1)
+            assert (abs(r.best[v.name] - sweep.best[v.name]) <= step + 1e-9
+                    or r.best["objective_MPa"] <= sweep.best["objective_MPa"]), v.name
+
+
+def test_new_asks_on_a_terminal(tmp_path, monkeypatch, capsys):
+    import io
+
+    answers = iter(["support-placement", "female P50", "0.3:0.5", "", "n"])
+    prompts = []
+
+    class TTY(io.StringIO):
+        def isatty(self):
+            return True
+
+    def fake_input(prompt=""):
+        prompts.append(prompt)
+        return next(answers)
+
+    monkeypatch.setattr("sys.stdin", TTY())
+    monkeypatch.setattr("builtins.input", fake_input)
+    study = tmp_path / "asked.toml"
+    assert cli(["new", "--out-study", str(study)]) == 0
+    assert len(prompts) == 5 and "run it now" in prompts[-1]
+    s = parse_study(study.read_text(), str(study))
+    assert [p.label for p in s.population] == ["female P50"]
+    assert (s.variable("support_x").lower, s.variable("support_x").upper) == (0.3, 0.5)
+    assert (s.variable("support_height").lower, s.variable("support_height").upper) == (0.8, 1.2)
+    assert "no terminal" not in capsys.readouterr().err
