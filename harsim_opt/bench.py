@@ -81,15 +81,70 @@ def bench_fem(n: int = 10_000) -> None:
           lambda: relax_modulus(model, loads, [Clamp(0)]), repeat=1, per=n)
 
 
-SUITES: dict[str, Callable[..., None]] = {"evaluate": bench_evaluate, "fem": bench_fem}
+def bench_posture(repeats: int = 3, step: float = 0.01) -> None:
+    """Posture prediction: a warm sweep over table height (each point starts from the
+    previous solution on one predictor), cold table tasks, and cold crate lifts (stoop,
+    squat) on a fresh predictor. Standing P50 man; medians printed."""
+    import statistics
+
+    from .anthropometry import Subject
+    from .body import build_skeleton
+    from .environment import Crate, Table, Workplace
+    from .posture import HandTarget, PosturePredictor, Task, predict_posture
+
+    heights = np.round(np.arange(0.70, 1.0001, step), 3)
+
+    def task(h):
+        return Task(targets=(HandTarget("grip_r", np.array([0.35, -0.15, h + 0.12])),
+                             HandTarget("grip_l", np.array([0.35, 0.15, h + 0.12]))))
+
+    def table(h):
+        return Workplace(table=Table(height=h, position=np.array([0.2, 0.0])))
+
+    def summary(label, results, times):
+        ms = [t * 1e3 for t in times]
+        print(f"  {label:<40s} median {statistics.median(ms):7.1f} ms  (max {max(ms):6.1f})"
+              f"  iterations {statistics.median([r.iterations for r in results]):4.1f}"
+              f"  feasible {sum(r.feasible for r in results)}/{len(results)}")
+
+    sk = build_skeleton(Subject.from_percentiles("male", 50, 50))
+    pred = PosturePredictor(sk)
+    predict_posture(sk, task(0.8), table(0.8))  # imports and caches
+    warm, warm_t = [], []
+    for _ in range(repeats):
+        prev = None
+        for h in heights:
+            t0 = time.perf_counter()
+            r = pred.solve(task(h), table(h), start=prev)
+            if prev is not None:
+                warm.append(r)
+                warm_t.append(time.perf_counter() - t0)
+            prev = r
+    summary("warm (next point of a table-height sweep)", warm, warm_t)
+    cold, cold_t = [], []
+    for h in heights[::3]:
+        t0 = time.perf_counter()
+        cold.append(pred.solve(task(h), table(h)))
+        cold_t.append(time.perf_counter() - t0)
+    summary("cold (table tasks, reused predictor)", cold, cold_t)
+    wp = Workplace(crate=Crate(mass=20.0, position=np.array([0.41, 0.0, 0.0])))
+    for strategy in ("stoop", "squat"):
+        res, ts = [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            res.append(predict_posture(sk, Task.lift("crate"), wp, strategy=strategy))
+            ts.append(time.perf_counter() - t0)
+        summary(f"cold (lift a 20 kg crate, {strategy})", res, ts)
+
+
+SUITES: dict[str, Callable[..., None]] = {"evaluate": bench_evaluate, "fem": bench_fem,
+                                          "posture": bench_posture}
+_QUICK = {"evaluate": lambda: bench_evaluate((1, 100)), "fem": lambda: bench_fem(500),
+          "posture": lambda: bench_posture(1, 0.05)}
 
 
 def run(names=None, *, quick: bool = False) -> None:
     """Run the named suites (all by default); ``quick`` uses small sizes."""
     for name in names or SUITES:
         print(f"[{name}]")
-        if quick:
-            {"evaluate": lambda: bench_evaluate((1, 100)), "fem": lambda: bench_fem(500)
-             }.get(name, SUITES[name])()
-        else:
-            SUITES[name]()
+        (_QUICK if quick else SUITES)[name]()

@@ -231,3 +231,16 @@ def test_bad_postures(male):
     q[10] = np.nan
     with pytest.raises(InputError, match=r"posture\[0\]\[10\]"):
         pose(male, q)
+
+
+def test_com_jacobian_matches_finite_differences(male):
+    from harsim_opt.body import com_jacobian
+
+    q = random_postures(male, 2, 9)
+    jac = com_jacobian(male, pose(male, q))
+    h = 1e-6
+    for i in range(N_DOF):
+        dq = np.zeros(N_DOF)
+        dq[i] = h
+        fd = (pose(male, q + dq).body_com - pose(male, q - dq).body_com) / (2 * h)
+        assert np.max(np.abs(fd - jac[:, :, i])) < 1e-8, DOF_NAMES[i]

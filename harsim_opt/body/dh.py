@@ -61,6 +61,9 @@ class DHTree:
     prismatic: np.ndarray  # (R,) bool
     joint_row: np.ndarray  # (n_joints,) int
     n_dof: int
+    #: Pointer-jumping schedule of :func:`forward`: per round, the rows that compose with
+    #: an ancestor and those ancestors (see :func:`jump_rounds`).
+    rounds: tuple = ()
 
     @property
     def n_rows(self) -> int:
@@ -179,17 +182,38 @@ def build_tree(joints: list[JointAxis], n_dof: int) -> DHTree:
         emit(root)
 
     arr = list(zip(*rows))
+    parent = np.array(arr[0], int)
     return DHTree(
-        parent=np.array(arr[0], int), theta=np.array(arr[1]), d=np.array(arr[2]),
+        parent=parent, theta=np.array(arr[1]), d=np.array(arr[2]),
         a=np.array(arr[3]), alpha=np.array(arr[4]), dof=np.array(arr[5], int),
         prismatic=np.array(arr[6], bool), joint_row=joint_row, n_dof=n_dof,
+        rounds=jump_rounds(parent),
     )
+
+
+def jump_rounds(parent: np.ndarray) -> tuple:
+    """Schedule of a parallel prefix over a tree ("pointer jumping", Hillis & Steele 1986).
+
+    In round ``k`` every row ``r`` whose current ancestor pointer ``a`` is set takes
+    ``T[r] = T[a] @ T[r]`` and ``a = anc[a]``; after ``ceil(log2(depth))`` rounds every
+    ``T[r]`` is the product from the root. Returns ``((rows, ancestors), ...)``.
+    """
+    rounds = []
+    anc = np.asarray(parent, int).copy()
+    while np.any(anc >= 0):
+        idx = np.flatnonzero(anc >= 0)
+        rounds.append((idx, anc[idx].copy()))
+        new = anc.copy()
+        new[idx] = anc[anc[idx]]
+        anc = new
+    return tuple(rounds)
 
 
 def forward(tree: DHTree, q: np.ndarray) -> np.ndarray:
     """World frames after every row, ``(n, R, 4, 4)``, for postures ``q (n, n_dof)``.
 
-    The loop runs over rows (a few hundred); every step is batched over postures.
+    Composed by pointer jumping over the tree (``tree.rounds``, 7 rounds for the body),
+    each round one batched matrix product over rows and postures.
     """
     q = np.asarray(q, float)
     n = q.shape[0]
@@ -197,10 +221,9 @@ def forward(tree: DHTree, q: np.ndarray) -> np.ndarray:
     var = qq[:, tree.dof]  # (n, R)
     theta = tree.theta + np.where(tree.prismatic, 0.0, var)
     d = tree.d + np.where(tree.prismatic, var, 0.0)
-    local = dh_matrix(theta, d, tree.a, tree.alpha)  # (n, R, 4, 4)
-    frames = np.empty_like(local)
-    for r, p in enumerate(tree.parent):
-        frames[:, r] = local[:, r] if p < 0 else frames[:, p] @ local[:, r]
+    frames = dh_matrix(theta, d, tree.a, tree.alpha)  # (n, R, 4, 4), local until composed
+    for rows, anc in tree.rounds or jump_rounds(tree.parent):
+        frames[:, rows] = frames[:, anc] @ frames[:, rows]
     return frames
 
 

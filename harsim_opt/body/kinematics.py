@@ -102,9 +102,33 @@ def jacobian(skeleton: Skeleton, p: Pose, segment: str, local) -> np.ndarray:
 
 def com_jacobian(skeleton: Skeleton, p: Pose) -> np.ndarray:
     """Jacobian ``(n, 3, N_DOF)`` of the whole-body centre of mass."""
-    jac = point_jacobian(skeleton.tree, p.row_frames, skeleton.segment_row, p.com,
-                         path=skeleton.row_path)[:, :, :3]
-    return np.einsum("s,nsij->nij", skeleton.mass, jac) / skeleton.mass.sum()
+    tree = skeleton.tree
+    rows = np.flatnonzero(tree.dof >= 0)
+    par = tree.parent[rows]
+    before = np.where(par[None, :, None, None] < 0, np.eye(4), p.row_frames[:, np.maximum(par, 0)])
+    moves = skeleton.row_path[skeleton.segment_row][:, rows].T  # (V, 44)
+    jac = np.zeros((p.n, 3, tree.n_dof))
+    jac[:, :, tree.dof[rows]] = np.swapaxes(subtree_com_jacobian(
+        moves, skeleton.mass, p.com, before[..., :3, 2], before[..., :3, 3],
+        ~tree.prismatic[rows]), -1, -2)
+    return jac
+
+
+def subtree_com_jacobian(moves: np.ndarray, mass: np.ndarray, com: np.ndarray,
+                         axis: np.ndarray, origin: np.ndarray, revolute: np.ndarray
+                         ) -> np.ndarray:
+    """Centre-of-mass Jacobian columns ``(..., V, 3)`` from subtree masses.
+
+    For a revolute DOF with axis ``z`` through ``o`` moving the segments ``moves (V, 44)``
+    of total mass ``m_sub`` and centre ``c_sub``: ``dc/dq = (m_sub / M) z × (c_sub - o)``;
+    a prismatic DOF gives ``(m_sub / M) z``. ``com (..., 44, 3)``, ``axis``/``origin``
+    ``(..., V, 3)``.
+    """
+    w = moves.astype(float)
+    m_sub = w @ mass  # (V,)
+    mc_sub = np.einsum("vs,s,...sk->...vk", w, mass, com)
+    turn = np.cross(axis, mc_sub - m_sub[:, None] * origin)
+    return np.where(revolute[:, None], turn, m_sub[:, None] * axis) / mass.sum()
 
 
 def spine_geometry(p: Pose) -> tuple[np.ndarray, np.ndarray]:

@@ -20,12 +20,28 @@ from .skeleton import DOF_INDEX, DOF_NAMES, Skeleton
 _TOL = 1e-9
 
 
-def _past(values: np.ndarray, lo, hi, joint: str, axis: str, out: list) -> None:
-    """Append a warning for every posture whose value lies outside [lo, hi]."""
-    for n in np.flatnonzero(values < lo - _TOL):
-        out.append(RangeOfMotionWarning(joint, axis, float(values[n]), float(lo), int(n)))
-    for n in np.flatnonzero(values > hi + _TOL):
-        out.append(RangeOfMotionWarning(joint, axis, float(values[n]), float(hi), int(n)))
+def _past(values: np.ndarray, lower: np.ndarray, upper: np.ndarray, names, out: list
+          ) -> None:
+    """Append a warning for every entry of ``values (n, k)`` outside its bounds ``(k,)``;
+    ``names[k]`` is the (joint, axis) of column k."""
+    low, high = values < lower - _TOL, values > upper + _TOL
+    for n, k in np.argwhere(low | high):
+        limit = lower[k] if low[n, k] else upper[k]
+        out.append(RangeOfMotionWarning(*names[k], float(values[n, k]), float(limit), int(n)))
+
+
+def _limb_columns() -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+    """DOF indices, bounds and (joint, axis) names of the limb DOFs that have a range."""
+    limbs = limb_limits()
+    cols, lo, hi, names = [], [], [], []
+    for name in DOF_NAMES:
+        key, _, side = name.rpartition("_")
+        if side in SIDES and key in limbs:
+            cols.append(DOF_INDEX[name])
+            lo.append(limbs[key][0])
+            hi.append(limbs[key][1])
+            names.append((f"{key.split('_')[0]}_{side}", key))
+    return np.array(cols), np.array(lo), np.array(hi), names
 
 
 def check_rom(skeleton: Skeleton, q, *, strict: bool = False) -> list[RangeOfMotionWarning]:
@@ -35,24 +51,21 @@ def check_rom(skeleton: Skeleton, q, *, strict: bool = False) -> list[RangeOfMot
     :class:`RangeOfMotionError` naming the first one instead.
     """
     q = np.atleast_2d(np.asarray(q, float))
+    n = q.shape[0]
     dev = spine_angles(q) - spine_angles(skeleton.neutral["standing"])  # (n, 25, 3)
     out: list[RangeOfMotionWarning] = []
-    level_lim = spine_level_limits()
-    for k in range(len(VERTEBRAE)):
-        for a, axis in enumerate(SPINE_AXES):
-            _past(dev[:, k, a], *level_lim[k, a], LEVELS[k], axis, out)
-    for zone, lim in spine_zone_limits().items():
-        total = dev[:, zone_joints(zone)].sum(axis=1)
-        for a, axis in enumerate(SPINE_AXES):
-            _past(total[:, a], *lim[a], f"{zone} zone", axis, out)
+    level = spine_level_limits()  # (24, 3, 2)
+    _past(dev[:, :24].reshape(n, -1), level[..., 0].ravel(), level[..., 1].ravel(),
+          [(LEVELS[k], a) for k in range(len(VERTEBRAE)) for a in SPINE_AXES], out)
+    zones = spine_zone_limits()
+    totals = np.concatenate([dev[:, zone_joints(z)].sum(axis=1) for z in zones], axis=1)
+    lim = np.concatenate([zones[z] for z in zones])  # (3 zones x 3 axes, 2)
+    _past(totals, lim[:, 0], lim[:, 1], [(f"{z} zone", a) for z in zones for a in SPINE_AXES],
+          out)
     head = head_limits()
-    for a, axis in enumerate(SPINE_AXES):
-        _past(dev[:, -1, a], *head[a], LEVELS[-1], axis, out)
-    limbs = limb_limits()
-    for name in DOF_NAMES:
-        key, _, side = name.rpartition("_")
-        if side in SIDES and key in limbs:
-            _past(q[:, DOF_INDEX[name]], *limbs[key], f"{key.split('_')[0]}_{side}", key, out)
+    _past(dev[:, -1], head[:, 0], head[:, 1], [(LEVELS[-1], a) for a in SPINE_AXES], out)
+    cols, lo, hi, names = _limb_columns()
+    _past(q[:, cols], lo, hi, names, out)
     if strict and out:
         raise RangeOfMotionError(f"posture {out[0].posture}: {out[0]} (strict mode)")
     return out

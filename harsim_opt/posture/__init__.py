@@ -4,11 +4,16 @@ strategies, and motion by interpolation between key postures.
 Public API::
 
     predict_posture(skeleton, task, workplace, *, strategy=None, start=None, settings=None)
-        -> PosturePrediction
-    PosturePredictor(skeleton, workplace).solve(task, start=previous)   # sweeps
-    build_qp(skeleton, task, workplace, ...) -> QPProblem              # inspect one QP
+        -> PosturePrediction              # q, feasible, distances, active limits, supports, loads
+    PosturePredictor(skeleton, workplace).solve(task, workplace, start=previous)   # sweeps
+    build_qp(skeleton, task, workplace, ...) -> QPProblem   # one QP, unsolved (terms, OSQP form)
     interpolate_motion(keys, n_frames, order=5) -> (n_frames, N_DOF)
-    Motion.from_keys(keys, n_frames, order=5, dynamic=False)
+    Motion.from_keys(keys, n_frames, order=5, duration=..., dynamic=False)
+
+Tasks are plain dataclasses (:class:`Task`, :class:`HandTarget`, :class:`Rest`,
+:class:`Hold`, :class:`FootPlacement`) that refer to workplace parts by name
+(``"table.top"``, ``"crate.handle_l"``); strategies are named presets
+(:data:`STRATEGIES`). See :mod:`.predict` for the method and its design choices.
 """
 
 from .bodyparts import BodyPoint, body_point

@@ -1,14 +1,6 @@
-"""Single-posture kinematics for the prediction loop: forward kinematics by pointer
-jumping, point and centre-of-mass Jacobians, and the second derivatives of points.
-
-:func:`harsim_opt.body.pose` walks the DH tree row by row (120 rows, each a numpy call
-batched over postures): right for many postures at once, slow for one posture in a loop
-of QPs (~0.4 ms). Here the same frames come from a parallel prefix over the tree
-("pointer jumping", Hillis & Steele 1986): in round ``k`` every row whose current
-ancestor pointer is set takes ``T[row] = T[anc[row]] @ T[row]`` and
-``anc[row] = anc[anc[row]]``; after ``ceil(log2(depth))`` rounds (7 for this tree) every
-``T[row]`` is the world frame. The products are associated differently from the
-row-by-row walk, so frames agree with :func:`~harsim_opt.body.pose` to rounding (~1e-15).
+"""Single-posture kinematics for the prediction loop: the state of one posture (frames
+from :func:`harsim_opt.body.dh.forward`), point and centre-of-mass Jacobians, and the
+second derivatives of points, without the batching overhead of :mod:`harsim_opt.body`.
 
 The centre-of-mass Jacobian uses the subtree masses: for a revolute DOF with axis ``z``
 through ``o``, ``dc/dq = (m_sub / M) z × (c_sub - o)`` with ``m_sub``, ``c_sub`` the mass
@@ -28,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..body import Skeleton
-from ..body.dh import dh_matrix
+from ..body.dh import forward
+from ..body.kinematics import subtree_com_jacobian
 
 
 @dataclass
@@ -54,17 +47,6 @@ class Kinematics:
         tree = skeleton.tree
         self.sk = skeleton
         self.tree = tree
-        R = tree.n_rows
-        parent = tree.parent.copy()
-        rounds = []
-        anc = parent.copy()
-        while np.any(anc >= 0):
-            idx = np.flatnonzero(anc >= 0)
-            rounds.append((idx, anc[idx].copy()))
-            new = anc.copy()
-            new[idx] = anc[anc[idx]]
-            anc = new
-        self.rounds = rounds
         self.n_dof = tree.n_dof
         self.var_rows = np.flatnonzero(tree.dof >= 0)
         self.var_dof = tree.dof[self.var_rows]
@@ -82,22 +64,10 @@ class Kinematics:
         # a proximal to (or equal to) b, by row order (parents come first)
         rows = self.row_of_dof
         self.proximal = rows[:, None] <= rows[None, :]
-        self._prism = tree.prismatic
-        self._theta, self._d = tree.theta, tree.d
-        self._a, self._alpha = tree.a, tree.alpha
-        self._dof_or_zero = np.where(tree.dof >= 0, tree.dof, tree.n_dof)
-        self._R = R
 
     def row_frames(self, q: np.ndarray) -> np.ndarray:
         """World frames after every DH row, ``(R, 4, 4)``, for one posture ``q``."""
-        qq = np.append(np.asarray(q, float), 0.0)
-        var = qq[self._dof_or_zero]
-        theta = self._theta + np.where(self._prism, 0.0, var)
-        d = self._d + np.where(self._prism, var, 0.0)
-        T = dh_matrix(theta, d, self._a, self._alpha)
-        for idx, anc in self.rounds:
-            T[idx] = T[anc] @ T[idx]
-        return T
+        return forward(self.tree, np.asarray(q, float)[None])[0]
 
     def state(self, q: np.ndarray) -> KinState:
         rows = self.row_frames(q)
@@ -126,12 +96,8 @@ class Kinematics:
 
     def com_jacobian(self, ks: KinState) -> np.ndarray:
         """Jacobian ``(3, N_DOF)`` of the whole-body centre of mass."""
-        mw = self.moves_segment.astype(float)
-        m_sub = mw @ self.mass  # (N_DOF,)
-        mc_sub = mw @ (self.mass[:, None] * ks.com)  # (N_DOF, 3)
-        rev = np.cross(ks.axis, mc_sub - m_sub[:, None] * ks.origin)
-        lin = np.where(self.revolute_dof[:, None], rev, m_sub[:, None] * ks.lin_axis)
-        return lin.T / self.M
+        return subtree_com_jacobian(self.moves_segment, self.mass, ks.com, ks.lin_axis,
+                                    ks.origin, self.revolute_dof).T
 
     def force_hessian(self, ks: KinState, segments: np.ndarray, J_lin: np.ndarray,
                       forces: np.ndarray) -> np.ndarray:

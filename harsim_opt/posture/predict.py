@@ -198,10 +198,12 @@ class PosturePrediction:
     z : ndarray (52,)
         Reduced variables (displacements from ``neutral``).
     feasible : bool
-        Every target reached (``Settings.target_tolerance``), every rest met, the centre of
-        mass inside the shrunk support polygon, no penetration, every QP solved.
+        Every target reached (``Settings.target_tolerance``, ``angle_tolerance``), every
+        required rest met and no optional rest sunk in (``rest_tolerance``), the feet on
+        their places, the centre of mass inside the shrunk support polygon, no penetration
+        (``constraint_tolerance``), and no QP failed.
     converged : bool
-        The step fell below ``Settings.step_tolerance``.
+        The step fell below ``Settings.step_tolerance`` with settled shifts.
     status : str
         ``converged``, ``max_iterations`` or ``qp_failed: <solver status>``.
     iterations : int
@@ -213,8 +215,8 @@ class PosturePrediction:
     target_angle : dict
         Remaining orientation error per oriented target, rad.
     rest_distance : dict
-        Per rest: gap or penetration of the skin point from its surface, or the distance
-        outside the patch, m.
+        Per required rest: the distance of its skin point from the surface patch, m; per
+        optional rest: the signed gap to the surface's plane (+ lifted off, - sunk in), m.
     active : tuple of str
         Limits active at the result: DOF or zone bounds (``L1/L2_flexion upper``),
         strategy bounds, ``balance``, ``penetration <point> in <obstacle>``.
@@ -482,7 +484,8 @@ class _State:
 class _Problem:
     """The structure of one task's QPs and their linearisation at a posture."""
 
-    def __init__(self, sk: Skeleton, rmap: ReducedMap, res: _Resolved, settings: Settings):
+    def __init__(self, sk: Skeleton, rmap: ReducedMap, res: _Resolved, settings: Settings,
+                 kinematics: Kinematics | None = None):
         self.sk, self.rmap, self.res, self.set = sk, rmap, res, settings
         points: list[BodyPoint] = []
 
@@ -505,7 +508,7 @@ class _Problem:
         self.local = np.array([bp.local for bp in points]).reshape(-1, 3)
         self.rows = np.concatenate([sk.segment_row[self.seg], sk.segment_row]).astype(int)
         self.K = len(points)
-        self.kin = Kinematics(sk)
+        self.kin = kinematics if kinematics is not None else Kinematics(sk)
         #: multiplier estimates ``y`` per task term (augmented Lagrangian shifts: the
         #: term's residual is ``e + y / w``), updated near convergence
         self.shifts: dict[str, np.ndarray] = {}
@@ -513,6 +516,8 @@ class _Problem:
         self.last_error: float | None = None
         self.feet_rows: list = []
         self.contact_forces = np.zeros((self.K, 3))
+        self.deltas: dict[str, np.ndarray] = {}
+        self.force_maps: dict[str, list] = {}
 
         # structural dependency of each point (and of the centre of mass) on z
         tree = sk.tree
@@ -696,18 +701,15 @@ class _Problem:
                 pts.append(st.points[i][:2])
         return _hull(np.array(pts).reshape(-1, 2)) if pts else np.zeros((0, 2))
 
-    def take_multipliers(self, y: np.ndarray, row_names: tuple[str, ...]) -> None:
+    def take_multipliers(self, duals: dict) -> None:
         """Keep the QP multipliers of the feet equalities as forces at the foot points
-        (``y d`` per row; both sides of an elastic row add up)."""
+        (``y d`` per row)."""
         forces = np.zeros((self.K, 3))
-        rows = [k for k, name in enumerate(row_names)
-                if name.startswith(("feet on floor", "foot roll"))]
-        m = len(self.feet_rows)
-        if m and len(rows) in (m, 2 * m) and y.size == len(row_names):
-            for k, r in enumerate(rows):
-                item = self.feet_rows[k % m]
+        y = duals.get("feet on floor")
+        if y is not None and len(y) == len(self.feet_rows):
+            for yk, item in zip(y, self.feet_rows, strict=True):
                 if item is not None:
-                    forces[item[0]] += y[r] * item[1]
+                    forces[item[0]] += yk * item[1]
         self.contact_forces = forces
 
     def near(self, terms: QPTerms) -> bool:
@@ -749,7 +751,25 @@ class _Problem:
             new = np.clip(c.w * c.e, -cap * c.w, cap * c.w)
             change = max(change, float(np.max(np.abs(new - old) / c.w)))
             self.shifts[c.name] = new
+            self.deltas[c.name] = new - old
         return change
+
+    def reshift(self, terms: QPTerms, st: _State) -> QPTerms:
+        """``terms`` (and ``st.forces``) with the residuals moved by the last shift update:
+        what :meth:`terms` would return now, without re-linearising."""
+        costs = []
+        forces = np.zeros((self.K, 3))
+        for c in terms.costs:
+            d = self.deltas.get(c.name)
+            e = c.e if d is None else c.e + d / c.w
+            costs.append(replace(c, e=e))
+            for i, B in self.force_maps.get(c.name, ()):
+                forces[i] += B @ (c.w * e)
+        self.deltas = {}
+        st.forces = forces
+        st.near = not costs or max(float(np.max(np.abs(c.e))) for c in costs) \
+            < self.set.newton_radius
+        return replace(terms, costs=costs)
 
     def _mask(self, i: int, rows: int) -> np.ndarray:
         return np.broadcast_to(self.dep[i], (rows, self.rmap.n))
@@ -766,6 +786,7 @@ class _Problem:
             w = np.broadcast_to(np.asarray(w, float), e.shape).copy()
             e = e + self.shifts.get(name, 0.0) / w
             costs.append(CostTerm(name, J, e, w, mask))
+            self.force_maps[name] = at
             for i, B in at:
                 forces[i] += B @ (w * e)
 
@@ -1053,6 +1074,7 @@ class PosturePredictor:
                                 polish=s.polish)
         self._maps: dict[tuple[str, str], ReducedMap] = {}
         self._patterns: dict = {}
+        self._kin: Kinematics | None = None
 
     @property
     def solver_setups(self) -> int:
@@ -1071,7 +1093,10 @@ class PosturePredictor:
         wp = workplace if workplace is not None else self.workplace
         strat = strategy if strategy is not None else self.strategy
         res = _resolve(self.skeleton, task, wp, strat)
-        return _Problem(self.skeleton, self.reduced_map(res.neutral), res, self.settings)
+        if self._kin is None:
+            self._kin = Kinematics(self.skeleton)
+        return _Problem(self.skeleton, self.reduced_map(res.neutral), res, self.settings,
+                        self._kin)
 
     def _pattern(self, mats: QPMatrices) -> Pattern:
         key = (mats.A_mask.shape, mats.P_mask.tobytes(), mats.A_mask.tobytes())
@@ -1096,10 +1121,12 @@ class PosturePredictor:
         infeasible. Returns the result and whether the elastic form was used; passes the
         multipliers to ``prob``."""
         if self.settings.qp_solver == "cvxpy":
-            res = solve_cvxpy(terms)
-            if res.solved or "infeasible" not in res.status:
-                return res, False
-            return solve_cvxpy(terms, elastic=True), True
+            res, elastic = solve_cvxpy(terms), False
+            if not res.solved and "infeasible" in res.status:
+                res, elastic = solve_cvxpy(terms, elastic=True), True
+            if prob is not None and res.usable:
+                prob.take_multipliers(res.duals)
+            return res, elastic
         for elastic in (False, True):
             mats = assemble(terms, elastic=elastic)
             pattern = self._pattern(mats)
@@ -1109,7 +1136,7 @@ class PosturePredictor:
             res = self._osqp.solve(mats, pattern)
             if res.usable or not res.infeasible:
                 if prob is not None and res.usable:
-                    prob.take_multipliers(res.y, mats.row_names)
+                    prob.take_multipliers(res.duals)
                 return res, elastic
         return res, True
 
@@ -1150,7 +1177,7 @@ class PosturePredictor:
             if size < s.shift_step and prob.near(terms):
                 shifted = prob.update_shifts(terms)
                 if shifted > 0.0:
-                    terms = prob.terms(z, st)
+                    terms = prob.reshift(terms, st)
             merit_new = _merit(terms, nu)
             if size < s.step_tolerance and shifted <= s.shift_tolerance:
                 status, converged = "converged", True

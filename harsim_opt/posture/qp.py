@@ -170,6 +170,15 @@ class QPMatrices:
     row_names: tuple[str, ...]
     n: int
     elastic: bool
+    block_rows: dict = field(default_factory=dict)  # block name -> its rows in A (per side)
+
+    def block_duals(self, y: np.ndarray) -> dict[str, np.ndarray]:
+        """Multipliers of each constraint block's rows from OSQP's ``y`` (both sides of an
+        elastic row added). Sign as OSQP and cvxpy: ``Px + q + Aᵀy = 0``."""
+        out = {}
+        for name, sides in self.block_rows.items():
+            out[name] = sum(y[np.asarray(r, int)] for r in sides)
+        return out
 
     def step(self, x: np.ndarray) -> np.ndarray:
         """The step ``dz`` part of a solution ``x``."""
@@ -189,8 +198,12 @@ def assemble(terms: QPTerms, *, elastic: bool = False) -> QPMatrices:
                         np.full(g, terms.slack_penalty)])
 
     rows, masks, lo, hi, names = [], [], [], [], []
+    block_rows: dict[str, list] = {}
 
-    def add(block, mask, lower, upper, labels):
+    def add(block, mask, lower, upper, labels, name=None):
+        if name is not None:
+            block_rows.setdefault(name, []).append(
+                list(range(len(names), len(names) + len(labels))))
         rows.append(block)
         masks.append(mask)
         lo.append(lower)
@@ -222,14 +235,14 @@ def assemble(terms: QPTerms, *, elastic: bool = False) -> QPMatrices:
             mask[:, col] = True
             low = block.copy()
             low[:, col] = 1.0
-            add(low, mask, b.lower, np.full(m, np.inf), labels)
+            add(low, mask, b.lower, np.full(m, np.inf), labels, b.name)
             if np.any(np.isfinite(b.upper)):  # two-sided rows relax both ways
                 high = block.copy()
                 high[:, col] = -1.0
                 add(high, mask.copy(), np.full(m, -np.inf), b.upper,
-                    [f"{x} (upper)" for x in labels])
+                    [f"{x} (upper)" for x in labels], b.name)
         else:
-            add(block, mask, b.lower, b.upper, labels)
+            add(block, mask, b.lower, b.upper, labels, b.name)
     if g:
         block = np.hstack([np.zeros((g, n + mc)), np.eye(g)])
         add(block, block != 0, np.zeros(g), np.full(g, np.inf),
@@ -243,7 +256,7 @@ def assemble(terms: QPTerms, *, elastic: bool = False) -> QPMatrices:
     P_mask = np.eye(N, dtype=bool)
     P_mask[:n, :n] = True  # all-ones: the curvature block's pattern never changes
     return QPMatrices(P, q, A, lower, upper, P_mask, np.vstack(masks), tuple(names), n,
-                      elastic)
+                      elastic, block_rows)
 
 
 class Pattern:
@@ -295,6 +308,7 @@ class QPResult:
     polished: bool
     infeasible: bool = False
     usable: bool = True
+    duals: dict = field(default_factory=dict)  # block name -> multipliers of its rows
 
 
 class OsqpSolver:
@@ -360,7 +374,8 @@ class OsqpSolver:
         x = np.array(res.x, float) if usable else np.zeros(pattern.shape[1])
         y = np.array(res.y, float) if usable else np.zeros(pattern.shape[0])
         return QPResult(x, y, str(res.info.status), bool(ok), iters, run_time,
-                        res.info.status_polish == 1, bool(infeasible), bool(usable))
+                        res.info.status_polish == 1, bool(infeasible), bool(usable),
+                        mats.block_duals(y) if usable else {})
 
 
 #: Clarabel tolerances for the reference: the QP has flat directions (curvature ~ the
@@ -397,21 +412,27 @@ def solve_cvxpy(terms: QPTerms, *, elastic: bool = False, solver: str = "CLARABE
     if g:
         cost += terms.slack_penalty * cp.sum(s) + 0.5 * terms.slack_quadratic * cp.sum_squares(s)
         cons.append(s >= 0)
+    block_cons: list[tuple[str, np.ndarray, object, float]] = []  # (block, rows, con, sign)
     for b in terms.blocks:
         fl, fu = np.isfinite(b.lower), np.isfinite(b.upper)
         if elastic and b.slack is not None:
             if fl.any():
                 cons.append(b.G[fl] @ dz + s[b.slack] >= b.lower[fl])
+                block_cons.append((b.name, np.flatnonzero(fl), cons[-1], -1.0))
             if fu.any():
                 cons.append(b.G[fu] @ dz - s[b.slack] <= b.upper[fu])
+                block_cons.append((b.name, np.flatnonzero(fu), cons[-1], 1.0))
             continue
         eq = fl & fu & (b.lower == b.upper)
         if eq.any():
             cons.append(b.G[eq] @ dz == b.lower[eq])
+            block_cons.append((b.name, np.flatnonzero(eq), cons[-1], 1.0))
         if (fl & ~eq).any():
             cons.append(b.G[fl & ~eq] @ dz >= b.lower[fl & ~eq])
+            block_cons.append((b.name, np.flatnonzero(fl & ~eq), cons[-1], -1.0))
         if (fu & ~eq).any():
             cons.append(b.G[fu & ~eq] @ dz <= b.upper[fu & ~eq])
+            block_cons.append((b.name, np.flatnonzero(fu & ~eq), cons[-1], 1.0))
     prob = cp.Problem(cp.Minimize(cost), cons)
     t0 = time.perf_counter()
     try:
@@ -421,5 +442,11 @@ def solve_cvxpy(terms: QPTerms, *, elastic: bool = False, solver: str = "CLARABE
         status = f"solver error: {exc}"
     ok = status in ("optimal", "optimal_inaccurate")
     x = np.concatenate([dz.value, s.value if g else np.zeros(0)]) if ok else np.zeros(n + g)
+    duals: dict[str, np.ndarray] = {}
+    if ok:  # cvxpy's inequality duals are >= 0; OSQP's sign is that of the active side
+        for b in terms.blocks:
+            duals[b.name] = np.zeros(b.G.shape[0])
+        for name, rows, con, sign in block_cons:
+            duals[name][rows] += sign * np.asarray(con.dual_value, float).reshape(-1)
     return QPResult(x, np.zeros(0), status, ok, 0, time.perf_counter() - t0, True,
-                    "infeasible" in status, ok)
+                    "infeasible" in status, ok, duals)

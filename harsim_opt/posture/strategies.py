@@ -11,9 +11,11 @@ Presets (:data:`STRATEGIES`); the weights and bounds are **model assumptions** c
 reproduce the qualitative definitions of the lifting literature (stoop: flexed trunk,
 nearly straight knees; squat: bent knees, upright back), not fitted to data:
 
-* ``stoop``: cheap trunk flexion, expensive knee flexion, knees at most 20 deg;
-* ``squat``: expensive trunk flexion, cheap knee and hip flexion, knees at least 60 deg;
-* ``semi-squat``: between the two, knees between 20 and 70 deg;
+* ``stoop``: cheap trunk flexion (and no trunk extension), expensive knee flexion, knees
+  at most 20 deg;
+* ``squat``: expensive trunk flexion and pelvic tilt, cheap knee and hip flexion, knees at
+  least 90 deg;
+* ``semi-squat``: between the two, knees between 30 and 90 deg;
 * ``one-handed``: only the preferred hand works, the other hangs free;
 * ``one-handed-thigh``: likewise, the free hand on its thigh (a self-contact: it carries
   no load to the environment and gives no support);
@@ -80,19 +82,27 @@ class Strategy:
 
 _DEG = np.pi / 180.0
 
+#: Knee flexion bounds of the lifting presets, rad (model assumption, after the usual
+#: definitions: stoop with nearly straight knees, squat with the knees flexed beyond about
+#: 90 deg, semi-squat between). With weights alone the squat optimum is bistable for a
+#: crate on the floor (knee ~60 or ~115 deg depending on the knee weight), hence a bound.
+STOOP_KNEE_MAX = 20 * _DEG
+SEMI_SQUAT_KNEE = (30 * _DEG, 90 * _DEG)
+SQUAT_KNEE_MIN = 90 * _DEG
+
 STRATEGIES: dict[str, Strategy] = {
     "stoop": Strategy(
         "stoop", weights={"trunk_flexion": 0.05, "hip_flexion": 0.3, "knee_flexion": 20.0},
-        bounds={"knee_flexion": (None, 20 * _DEG), "trunk_flexion": (0.0, None)},
-        description="stoop: round back, knees nearly straight"),
+        bounds={"knee_flexion": (None, STOOP_KNEE_MAX), "trunk_flexion": (0.0, None)},
+        description="stoop: round back (no extension), knees nearly straight"),
     "squat": Strategy(
-        "squat", weights={"trunk_flexion": 40.0, "knee_flexion": 0.05, "hip_flexion": 0.2,
+        "squat", weights={"trunk_flexion": 40.0, "knee_flexion": 0.2, "hip_flexion": 0.2,
                           "ankle_dorsiflexion": 0.5, "base_pitch": 1.0},
-        bounds={"knee_flexion": (60 * _DEG, None)},
-        description="squat: knees bent, back straight"),
+        bounds={"knee_flexion": (SQUAT_KNEE_MIN, None)},
+        description="squat: knees bent, back straight, pelvis kept upright"),
     "semi-squat": Strategy(
         "semi-squat", weights={"trunk_flexion": 4.0, "knee_flexion": 0.5, "hip_flexion": 0.3},
-        bounds={"knee_flexion": (20 * _DEG, 70 * _DEG)},
+        bounds={"knee_flexion": SEMI_SQUAT_KNEE},
         description="semi-squat: knees half bent, back partly flexed"),
     "one-handed": Strategy("one-handed", one_handed=True, free_hand="free",
                            description="one hand works, the other is free"),

@@ -1,0 +1,234 @@
+"""Workplace primitives, surfaces and items: signed distances against brute force, normals
+against finite differences, named dimensions and references."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from harsim_opt.environment import (
+    Box,
+    Crate,
+    Cylinder,
+    Floor,
+    Plane,
+    Seat,
+    Shelf,
+    Sphere,
+    Surface,
+    Table,
+    Workplace,
+)
+from harsim_opt.errors import InputError
+
+RNG = np.random.default_rng(20240611)
+
+PRIMITIVES = {
+    "box": Box([0.3, -0.1, 0.5], [0.4, 0.2, 0.1], yaw=0.4),
+    "cylinder": Cylinder([0.0, 0.0, 0.0], [0.2, 0.3, 0.6], 0.05),
+    "sphere": Sphere([0.1, 0.2, 0.3], 0.15),
+    "plane": Plane([0.0, 0.0, 0.7], [0.2, 0.0, 1.0]),
+}
+
+
+def _box_brute(box: Box, points: np.ndarray) -> np.ndarray:
+    """Signed distance of a box by sampling its surface densely (outside) and by the
+    distance to the nearest face (inside)."""
+    R = box.rotation
+    local = (points - box.centre) @ R
+    h = box.size / 2
+    inside = np.all(np.abs(local) <= h, axis=-1)
+    clamped = np.clip(local, -h, h)
+    d_out = np.linalg.norm(local - clamped, axis=-1)
+    d_in = -np.min(h - np.abs(local), axis=-1)
+    return np.where(inside, d_in, d_out)
+
+
+def test_box_distance_matches_closed_form_and_shapes():
+    box = PRIMITIVES["box"]
+    pts = RNG.uniform(-0.5, 1.0, size=(7, 11, 3))  # an (n, k, 3) batch
+    d, n = box.distance_and_normal(pts)
+    assert d.shape == (7, 11) and n.shape == (7, 11, 3)
+    np.testing.assert_allclose(d, _box_brute(box, pts), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(n, axis=-1), 1.0, atol=1e-12)
+
+
+def test_box_points_on_faces_have_zero_distance():
+    box = Box([0, 0, 0], [2, 4, 6])
+    np.testing.assert_allclose(box.signed_distance([[1, 0, 0], [0, -2, 0], [0, 0, 3]]), 0,
+                               atol=1e-15)
+    assert box.signed_distance([0, 0, 0]) == pytest.approx(-1.0)
+    np.testing.assert_allclose(box.outward_normal([[0.9, 0, 0]]), [[1, 0, 0]])
+
+
+@pytest.mark.parametrize("name", list(PRIMITIVES))
+def test_normal_is_the_gradient_of_the_signed_distance(name):
+    prim = PRIMITIVES[name]
+    pts = RNG.uniform(-0.4, 0.9, size=(40, 3))
+    d, n = prim.distance_and_normal(pts)
+    h = 1e-7
+    grad = np.stack([(prim.signed_distance(pts + h * e) - prim.signed_distance(pts - h * e))
+                     / (2 * h) for e in np.eye(3)], axis=-1)
+    # skip the few points within 1e-5 of a crease (medial axis, edges) where it is not smooth
+    ok = np.linalg.norm(grad, axis=-1) > 1 - 1e-4
+    assert ok.mean() > 0.9
+    np.testing.assert_allclose(n[ok], grad[ok], atol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["box", "cylinder", "sphere", "plane"])
+def test_closest_point_lies_on_the_surface(name):
+    prim = PRIMITIVES[name]
+    pts = RNG.uniform(-0.4, 0.9, size=(50, 3))
+    d = prim.signed_distance(pts)
+    outside = d > 1e-6
+    c = prim.closest_point(pts[outside])
+    np.testing.assert_allclose(prim.signed_distance(c), 0.0, atol=1e-10)
+    np.testing.assert_allclose(np.linalg.norm(pts[outside] - c, axis=-1), d[outside],
+                               atol=1e-10)
+
+
+def test_cylinder_and_sphere_closed_forms():
+    cyl = Cylinder([0, 0, 0], [0, 0, 1], 0.1)
+    np.testing.assert_allclose(cyl.signed_distance([[0.3, 0, 0.5], [0, 0, 1.2], [0, 0, 0.5],
+                                                    [0.4, 0, 1.4]]),
+                               [0.2, 0.2, -0.1, 0.5], atol=1e-12)
+    sph = Sphere([1, 1, 1], 0.5)
+    assert sph.signed_distance([1, 1, 2]) == pytest.approx(0.5)
+    np.testing.assert_allclose(sph.outward_normal([1, 1, 2]), [0, 0, 1])
+
+
+def test_plane_is_a_half_space_with_unit_normal():
+    plane = Plane([0, 0, 1], [0, 0, 2])
+    np.testing.assert_allclose(plane.normal, [0, 0, 1])
+    np.testing.assert_allclose(plane.signed_distance([[0, 0, 1.5], [3, 4, 0.5]]), [0.5, -0.5])
+
+
+def test_signed_distance_linearisation_is_conservative():
+    """For these convex primitives d(p') >= d(p) + n(p)·(p' - p): a linearised
+    non-penetration constraint never lets a point in."""
+    for prim in PRIMITIVES.values():
+        p = RNG.uniform(-0.4, 0.9, size=(200, 3))
+        q = p + RNG.normal(scale=0.2, size=p.shape)
+        d, n = prim.distance_and_normal(p)
+        lin = d + np.einsum("ij,ij->i", n, q - p)
+        assert np.all(prim.signed_distance(q) >= lin - 1e-12)
+
+
+@pytest.mark.parametrize("bad", [
+    lambda: Box([0, 0, 0], [1, 0, 1]),
+    lambda: Box([0, 0], [1, 1, 1]),
+    lambda: Cylinder([0, 0, 0], [0, 0, 0], 0.1),
+    lambda: Cylinder([0, 0, 0], [0, 0, 1], -1),
+    lambda: Sphere([0, 0, 0], 0),
+    lambda: Plane([0, 0, 0], [0, 0, 0]),
+])
+def test_invalid_primitives_raise_input_errors(bad):
+    with pytest.raises(InputError):
+        bad()
+
+
+def test_surface_local_coordinates_and_containment():
+    s = Surface("top", [1, 0, 0.7], [0, 0, 1], [1, 0, 0], (0.4, 0.6))
+    np.testing.assert_allclose(s.v, [0, 1, 0])
+    pts = np.array([[1.2, 0.5, 0.75], [1.5, 0, 0.7]])
+    np.testing.assert_allclose(s.height(pts), [0.05, 0.0], atol=1e-15)
+    np.testing.assert_allclose(s.local(pts), [[0.2, 0.5], [0.5, 0.0]], atol=1e-15)
+    np.testing.assert_array_equal(s.contains(pts), [True, False])
+    np.testing.assert_allclose(s.project(pts[1]), [1.4, 0, 0.7])
+
+
+def test_table_surfaces_obstacles_and_knee_space():
+    t = Table(height=0.75, depth=0.8, width=1.2, thickness=0.04, position=[0.3, 0.1],
+              knee_space=0.5, legs=True)
+    top = t.surfaces()["top"]
+    np.testing.assert_allclose(top.centre, [0.7, 0.1, 0.75])
+    assert top.half_extent == (0.4, 0.6)
+    obs = t.obstacles()
+    assert set(obs) == {"top", "block", "leg0", "leg1", "leg2", "leg3"}
+    # the top board's upper face is the surface, its front face the edge
+    assert obs["top"].signed_distance([0.7, 0.1, 0.75]) == pytest.approx(0.0, abs=1e-15)
+    assert obs["top"].signed_distance([0.2, 0.1, 0.73]) == pytest.approx(0.1)
+    # knees fit 0.5 m under the top, then the block
+    assert obs["block"].signed_distance([0.3 + 0.45, 0.1, 0.4]) == pytest.approx(0.05)
+    assert t.points()["front_centre"][0] == pytest.approx(0.3)
+
+
+def test_seat_backrest_recline_and_armrests():
+    seat = Seat(height=0.45, pan_depth=0.42, backrest_height=0.5,
+                backrest_angle=np.radians(15), armrests=0.2, position=[0.0, 0.0])
+    s = seat.surfaces()
+    assert set(s) == {"pan", "backrest", "armrest_l", "armrest_r"}
+    back = s["backrest"]
+    # the backrest normal points forward and up, tilted 15 deg back from the vertical
+    assert np.degrees(np.arccos(back.normal[0])) == pytest.approx(15.0)
+    assert back.normal[2] > 0 and back.u[0] < 0
+    bottom = back.centre - back.half_extent[0] * back.u
+    np.testing.assert_allclose(bottom, [-0.42, 0.0, 0.45], atol=1e-12)
+    assert s["armrest_l"].centre[2] == pytest.approx(0.65)
+    assert s["armrest_l"].centre[1] > 0 > s["armrest_r"].centre[1]
+    assert not seat.obstacle_for  # the body rests on seats through its rests
+    assert "backrest" not in Seat(backrest_height=None).surfaces()
+
+
+def test_crate_handles_mass_and_centre():
+    c = Crate(mass=20, size=[0.3, 0.4, 0.33], position=[0.41, 0.0, 0.0], handle_height=0.3)
+    pts = c.points()
+    np.testing.assert_allclose(pts["handle_l"], [0.41, 0.2, 0.3])
+    np.testing.assert_allclose(pts["handle_r"], [0.41, -0.2, 0.3])
+    np.testing.assert_allclose(c.centre_of_mass, [0.41, 0.0, 0.165])
+    assert c.mass == 20.0
+    assert c.obstacles()["box"].signed_distance(c.centre_of_mass) == pytest.approx(-0.15)
+    custom = Crate(handles={"l": [0.0, 0.1, 0.2], "r": [0.0, -0.1, 0.2]})
+    np.testing.assert_allclose(custom.points()["handle_l"], custom.position + [0, 0.1, 0.2])
+
+
+def test_shelf_and_floor():
+    sh = Shelf(height=1.4, depth=0.3, position=[0.4, 0.0])
+    assert sh.surfaces()["top"].centre[2] == pytest.approx(1.4)
+    assert sh.obstacles()["board"].signed_distance([0.55, 0, 1.45]) == pytest.approx(0.05)
+    f = Floor()
+    assert f.surfaces()["top"].half_extent == (np.inf, np.inf)
+    assert not f.obstacles()
+
+
+def test_workplace_references_obstacles_and_replace():
+    wp = Workplace(table=Table(height=0.72), crate=Crate())
+    assert list(wp)[0] == "floor"  # added automatically
+    assert wp.surface("table.top").centre[2] == pytest.approx(0.72)
+    np.testing.assert_allclose(wp.point("crate.handle_l"), Crate().points()["handle_l"])
+    labels = [o.label for o in wp.obstacles()]
+    assert labels == ["table.top", "crate.box"]
+    assert wp.obstacles()[0].groups == ("hand", "forearm", "thigh", "knee")
+    higher = wp.replace("table", height=0.9)
+    assert higher["table"].height == 0.9 and wp["table"].height == 0.72
+    assert higher != wp and wp == Workplace(table=Table(height=0.72), crate=Crate())
+    assert wp.of_kind("table") == ["table"]
+    with pytest.raises(InputError):
+        wp.surface("table.bottom")
+    with pytest.raises(InputError):
+        wp.point("nothing.here")
+    with pytest.raises(InputError):
+        wp.surface("table")
+    with pytest.raises(InputError):
+        Workplace(table="a table")
+
+
+@pytest.mark.parametrize("make", [
+    lambda: Table(height=-1),
+    lambda: Table(height=0.7, thickness=0.8),
+    lambda: Seat(backrest_angle=np.radians(100)),
+    lambda: Crate(mass=-2),
+    lambda: Crate(size=[0.3, 0.0, 0.3]),
+    lambda: Shelf(position=[0.1, 0.2, 0.3]),
+])
+def test_invalid_items_raise_input_errors(make):
+    with pytest.raises(InputError):
+        make()
+
+
+def test_items_are_frozen_dataclasses():
+    t = Table()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        t.height = 1.0

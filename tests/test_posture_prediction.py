@@ -1,0 +1,286 @@
+"""Task-driven posture prediction end to end: targets met, ranges respected, balance kept,
+non-penetration, infeasible tasks as results, strategies, determinism, the cvxpy
+reference, and a property test over random reachable targets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from harsim_opt.anthropometry import Subject
+from harsim_opt.body import (
+    DOF_INDEX,
+    build_skeleton,
+    check_rom,
+    dof_limits,
+    landmark,
+    pose,
+    set_joints,
+    set_spine_zones,
+)
+from harsim_opt.constants import GRAVITY
+from harsim_opt.environment import Crate, Seat, Table, Workplace
+from harsim_opt.loads.model import PointLoad, Support
+from harsim_opt.posture import (
+    HandTarget,
+    PosturePredictor,
+    Rest,
+    Settings,
+    Task,
+    interpolate_motion,
+    predict_posture,
+    reduced_map,
+)
+
+MARGIN = Settings().balance_margin
+
+
+@pytest.fixture(scope="module")
+def sk():
+    return build_skeleton(Subject.from_percentiles("male", 50, 50))
+
+
+def _hull(points):
+    pts = sorted(map(tuple, points))
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _inside_distance(point, hull):
+    """Signed distance of a 2-D point inside a convex polygon (counter-clockwise), m."""
+    d = np.roll(hull, -1, axis=0) - hull
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.linalg.norm(d, axis=1)[:, None]
+    return float(np.min(np.einsum("ij,ij->i", n, point - hull)))
+
+
+def _check_standing(sk, r, extra_mass=0.0, extra_com=None):
+    """Independent checks of a standing result: in range, feet flat, balanced."""
+    lo, hi = dof_limits(sk)
+    assert np.all(r.q >= lo - 1e-9) and np.all(r.q <= hi + 1e-9)
+    assert check_rom(sk, r.q) == []
+    p = pose(sk, r.q)
+    feet = np.array([landmark(sk, p, f"{k}_{s}")[0] for s in "lr" for k in ("heel", "toe")])
+    np.testing.assert_allclose(feet[:, 2], 0.0, atol=1e-5)
+    com = p.body_com[0]
+    if extra_mass:
+        M = sk.mass.sum()
+        com = (M * com + extra_mass * extra_com) / (M + extra_mass)
+    np.testing.assert_allclose(com, r.centre_of_mass, atol=1e-5)
+    assert _inside_distance(com[:2], _hull(feet[:, :2])) >= MARGIN - 1e-6
+
+
+def test_reachable_target_is_met_within_a_millimetre(sk):
+    target = np.array([0.45, -0.2, 1.0])
+    r = predict_posture(sk, Task(targets=(HandTarget("grip_r", target),)))
+    assert r.feasible and r.converged, (r.status, r.target_distance)
+    assert r.target_distance["grip_r"] < 1e-3
+    np.testing.assert_allclose(landmark(sk, pose(sk, r.q), "grip_r")[0], target, atol=1e-3)
+    _check_standing(sk, r)
+    assert r.warnings == () and r.feet_on_floor and r.supports == () and r.loads == ()
+
+
+def test_orientation_target_is_met(sk):
+    c, s = np.cos(np.radians(-60)), np.sin(np.radians(-60))
+    rot = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])  # fingers forward, 30 deg down
+    r = predict_posture(sk, Task(targets=(HandTarget("grip_r", [0.4, -0.25, 1.05],
+                                                     orientation=rot),)))
+    assert r.feasible, (r.target_distance, r.target_angle)
+    assert r.target_angle["grip_r"] < np.radians(1)
+
+
+def test_predictions_are_deterministic(sk):
+    task = Task(targets=(HandTarget("grip_r", [0.45, -0.2, 1.0]),))
+    a, b = predict_posture(sk, task), predict_posture(sk, task)
+    assert np.array_equal(a.q, b.q)  # bit-identical
+    pred = PosturePredictor(sk)
+    pred.solve(Task(targets=(HandTarget("grip_l", [0.3, 0.3, 1.3]),)))
+    c = pred.solve(task)
+    np.testing.assert_allclose(c.q, a.q, atol=1e-12)  # reused OSQP object: to rounding
+
+
+def test_unreachable_target_is_a_result_with_its_distance(sk):
+    target = np.array([3.0, -0.2, 1.0])
+    r = predict_posture(sk, Task(targets=(HandTarget("grip_r", target),)))
+    assert not r.feasible and not r.status.startswith("qp_failed")
+    hand = landmark(sk, pose(sk, r.q), "grip_r")[0]
+    assert r.target_distance["grip_r"] == pytest.approx(np.linalg.norm(hand - target))
+    # the hand got as far as a standing man reaches (0.6 - 2 m from the heels)
+    assert 1.0 < r.target_distance["grip_r"] < 2.4
+    assert hand[0] > 0.6
+    _check_standing(sk, r)  # still in range and balanced
+    assert any("balance" in a or "upper" in a or "lower" in a for a in r.active)
+
+
+def test_osqp_and_cvxpy_give_the_same_posture(sk):
+    task = Task(targets=(HandTarget("grip_r", [0.4, -0.25, 1.1]),))
+    a = predict_posture(sk, task)
+    b = predict_posture(sk, task, settings=Settings(qp_solver="cvxpy"))
+    assert a.feasible and b.feasible
+    np.testing.assert_allclose(a.q, b.q, atol=1e-4)
+
+
+# --- lifting a 20 kg crate --------------------------------------------------------------
+
+LIFT = Workplace(crate=Crate(mass=20.0, size=[0.3, 0.4, 0.33], position=[0.41, 0.0, 0.0],
+                             handle_height=0.3))
+
+
+@pytest.fixture(scope="module")
+def lifts(sk):
+    return {s: predict_posture(sk, Task.lift("crate"), LIFT, strategy=s)
+            for s in ("stoop", "squat")}
+
+
+def _angles(r):
+    rmap = reduced_map(build_skeleton(Subject.from_percentiles("male", 50, 50)))
+    z = dict(zip(rmap.names, r.z, strict=True))
+    trunk = np.degrees(z["lumbar_flexion"] + z["thoracic_flexion"])
+    knee = np.degrees(r.q[DOF_INDEX["knee_flexion_l"]])
+    return trunk, knee
+
+
+def test_stoop_and_squat_differ_and_are_balanced(sk, lifts):
+    stoop, squat = lifts["stoop"], lifts["squat"]
+    t_stoop, k_stoop = _angles(stoop)
+    t_squat, k_squat = _angles(squat)
+    print(f"\nstoop: trunk flexion {t_stoop:.1f} deg, knee {k_stoop:.1f} deg; "
+          f"squat: trunk flexion {t_squat:.1f} deg, knee {k_squat:.1f} deg")
+    assert k_stoop < 30 and k_squat > 70
+    assert t_stoop > t_squat + 20
+    for r in (stoop, squat):
+        assert r.feasible, (r.status, r.target_distance)
+        assert max(r.target_distance.values()) < 1e-3
+        com_crate = LIFT["crate"].centre_of_mass
+        _check_standing(sk, r, 20.0, com_crate)
+
+
+def test_held_crate_becomes_hand_loads(lifts):
+    loads = lifts["stoop"].loads
+    assert [ld.segment for ld in loads] == ["hand_l", "hand_r"]
+    assert all(isinstance(ld, PointLoad) and ld.point in ("grip_l", "grip_r") for ld in loads)
+    np.testing.assert_allclose(sum(ld.force for ld in loads), [0, 0, -20.0 * GRAVITY])
+    kw = lifts["stoop"].evaluator_inputs()
+    assert set(kw) == {"loads", "supports", "feet_on_floor"} and kw["feet_on_floor"]
+
+
+def test_one_handed_and_supported_strategies(sk):
+    # a low table to the left of the crate for the free hand
+    wp = Workplace(crate=Crate(mass=10.0, position=[0.41, 0.0, 0.0]),
+                   table=Table(height=0.6, position=[0.0, 0.55], width=0.6, depth=0.6))
+    one = predict_posture(sk, Task.lift("crate"), wp, strategy="one-handed")
+    assert [ld.segment for ld in one.loads] == ["hand_r"]
+    np.testing.assert_allclose(one.loads[0].force, [0, 0, -10.0 * GRAVITY])
+    assert list(one.target_distance) == ["grip_r at crate.handle_r"]
+    sup = predict_posture(sk, Task.lift("crate"), wp, strategy="supported")
+    assert sup.feasible, (sup.status, sup.target_distance, sup.rest_distance)
+    (support,) = sup.supports
+    assert isinstance(support, Support) and support.segment == "hand_l"
+    assert support.kind == "contact"
+    np.testing.assert_allclose(support.directions, [[0, 0, 1]])
+    assert sup.rest_distance["grip_l on table.top"] < 1e-3
+    thigh = predict_posture(sk, Task.lift("crate"), wp, strategy="one-handed-thigh")
+    assert thigh.rest_distance["grip_l on thigh_l"] < 1e-3 and thigh.supports == ()
+    assert any("self-contact" in n for n in thigh.notes)
+
+
+# --- environment: penetration, sitting, infeasible starts --------------------------------
+
+
+def test_hands_do_not_penetrate_the_table(sk):
+    wp = Workplace(table=Table(height=0.8, position=[0.25, 0.0]))
+    # a target 2 cm inside the top board cannot be reached: the hand stops on the top
+    task = Task(targets=(HandTarget("grip_r", [0.45, -0.2, 0.78]),))
+    r = PosturePredictor(sk, wp).solve(task, start=predict_posture(
+        sk, Task(targets=(HandTarget("grip_r", [0.45, -0.2, 0.95]),)), wp))
+    assert r.clearance > -1e-5
+    assert not r.feasible
+    tissue = 0.02  # the grip point's own tissue thickness
+    assert r.target_distance["grip_r"] == pytest.approx(0.02 + tissue, abs=2e-3)
+    assert any(a.startswith("penetration grip_r in table.top") for a in r.active)
+
+
+def test_sitting_at_a_table_gives_seat_supports(sk):
+    wp = Workplace(seat=Seat(height=0.40, position=[0.0, 0.0]),
+                   table=Table(height=0.72, position=[0.15, 0.0]))
+    task = Task.sitting("seat", targets=(HandTarget("grip_r", [0.45, -0.15, 0.78]),
+                                         HandTarget("grip_l", [0.45, 0.15, 0.78])))
+    r = predict_posture(sk, task, wp)
+    assert r.feasible, (r.status, r.target_distance, r.rest_distance)
+    labels = [s.label for s in r.supports]
+    assert "seat_l on seat.pan" in labels and "seat_r on seat.pan" in labels
+    assert not any("heel" in x or "toe" in x for x in labels)  # feet: the floor clamp
+    assert r.feet_on_floor and r.neutral == "sitting"
+    for s in r.supports:
+        np.testing.assert_allclose(s.directions, [[0, 0, 1]])
+    for k, v in r.rest_distance.items():
+        if k.startswith("thigh"):
+            assert v >= -1e-3  # thighs on or above the pan, never through it
+    assert r.clearance > -1e-6
+    lo, hi = dof_limits(sk)
+    assert np.all(r.q >= lo - 1e-9) and np.all(r.q <= hi + 1e-9)
+
+
+def test_start_inside_a_table_is_reported_not_raised(sk):
+    # the hands hang inside this table's top board at the start
+    wp = Workplace(table=Table(height=0.8, thickness=0.06, position=[-0.2, 0.0]))
+    r = predict_posture(sk, Task(targets=(HandTarget("grip_r", [0.3, -0.2, 1.0]),)), wp)
+    assert any(s.startswith("elastic") for s in r.qp_status)
+    assert any("elastic" in n for n in r.notes)
+    assert isinstance(r.feasible, bool)
+
+
+def test_warm_start_along_a_sweep(sk):
+    pred = PosturePredictor(sk)
+    first = pred.solve(Task(targets=(HandTarget("grip_r", [0.45, -0.2, 1.00]),)))
+    task = Task(targets=(HandTarget("grip_r", [0.45, -0.2, 1.01]),))
+    warm = pred.solve(task, start=first)
+    cold = pred.solve(task)
+    assert warm.feasible and cold.feasible
+    assert warm.iterations < cold.iterations
+    np.testing.assert_allclose(warm.q, cold.q, atol=1e-5)
+    assert pred.solver_setups == 1
+    frames = interpolate_motion([first, warm], 5)
+    np.testing.assert_allclose(frames[-1], warm.q, atol=1e-14)
+
+
+# --- property test ----------------------------------------------------------------------
+
+
+@settings(max_examples=10, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(flex=st.floats(0.0, 1.3), abd=st.floats(0.0, 0.6), rot=st.floats(-0.5, 0.5),
+       elbow=st.floats(0.0, 1.6), lumbar=st.floats(-0.1, 0.3))
+def test_random_reachable_targets_are_met(sk, flex, abd, rot, elbow, lumbar):
+    """Targets made by forward kinematics of random in-range postures near neutral: each
+    is reachable by construction, so the prediction must meet it."""
+    q = set_joints(sk.neutral["standing"], {"shoulder_flexion_r": flex,
+                                            "shoulder_abduction_r": abd,
+                                            "shoulder_rotation_r": rot,
+                                            "elbow_flexion_r": elbow})
+    q = set_spine_zones(q, {"lumbar": (lumbar, 0.0, 0.0)})
+    target = landmark(sk, pose(sk, q), "grip_r")[0]
+    r = predict_posture(sk, Task(targets=(HandTarget("grip_r", target),)))
+    assert r.feasible, (r.status, r.target_distance)
+    assert r.target_distance["grip_r"] < 1e-3
+    _check_standing(sk, r)
+
+
+def test_rest_on_unknown_part_raises(sk):
+    from harsim_opt.errors import InputError
+
+    with pytest.raises(InputError):
+        predict_posture(sk, Task(rests=(Rest("tail", "floor.top"),)))
