@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from harsim_opt.cli import main
@@ -97,3 +98,13 @@ def test_evaluate_bad_scenarios_exit_2(capsys, tmp_path, text, needles):
 def test_evaluate_missing_file(capsys, tmp_path):
     code, _, err = run(capsys, "evaluate", str(tmp_path / "nope.toml"))
     assert code == 2 and "nope.toml" in err
+
+
+@pytest.mark.parametrize("name", ["lift_crate_floor_stoop", "lift_crate_floor_squat",
+                                  "standing_work_table"])
+def test_evaluate_task_scenarios(capsys, name):
+    code, out, _ = run(capsys, "evaluate", str(ROOT / "studies" / "scenarios" / f"{name}.toml"),
+                       "--json")
+    data = json.loads(out)
+    assert code == 0 and data["prediction"]["target_distance"]
+    assert all(np.isfinite(j["axial_N"]) for j in data["joints"])
