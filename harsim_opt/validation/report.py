@@ -13,7 +13,7 @@ def format_validation(result) -> str:
     lines = [f"L4/L5 intradiscal pressure, {m} model (MPa)",
              f"{'case':>4}  {'activity':<58}{'pred.':>7}{'meas.':>7}{'HARSIM':>8}{'error':>8}"]
     for r in result.cases.itertuples():
-        pred = getattr(r, f"{m}_MPa")
+        pred = getattr(r, f"pred_{m}_MPa")
         lines.append(f"{r.case:>4}  {r.activity[:57]:<58}{pred:7.2f}{r.measured_MPa:7.2f}"
                      f"{r.harsim_MPa:8.2f}{pred - r.measured_MPa:8.2f}")
     lines += ["", f"{'model':<16}{'MAE':>8}{'RMSE':>8}{'r':>8}   (MPa, against measured)"]

@@ -5,9 +5,11 @@ Cases are scenario files in a folder (default ``studies/validation``), each with
 et al. 2001, L4/L5), or ``kind = "thoracic"`` for the sitting 20 kg case (Polga et al.
 2004, and the paper's Table 4). Every case is evaluated with the same global model; the
 predicted L4/L5 pressure is compared with the measured and HARSIM's values, for each
-pressure model, with MAE, RMSE and Pearson r. The ``calibrated`` model's two global
-constants are fitted to the ten cases: its leave-one-out error is reported beside the
-in-sample one.
+pressure model, with MAE, RMSE and Pearson r. The main figures are those of the
+paper-faithful ``harsim`` model (nothing fitted to these data). The ``calibrated`` model,
+IDP = k (N + |M|/d) / A with the volunteer's disc area, has its two global constants k
+and d fitted to the ten cases: its leave-one-out error is reported beside the in-sample
+one, and it is not used outside the validation.
 """
 
 from __future__ import annotations
@@ -52,14 +54,16 @@ class ValidationResult:
         m = self.main_model
         return {
             "model": m,
-            "cases": [{"case": int(r.case), "activity": r.activity,
-                       "predicted_MPa": float(r[f"{m}_MPa"]),
-                       "measured_MPa": float(r.measured_MPa),
-                       "harsim_MPa": float(r.harsim_MPa),
-                       **{f"{k}_MPa": float(r[f"{k}_MPa"]) for k in self.models},
-                       "compression_N": float(r.compression_N),
-                       "bending_Nm": float(r.bending_Nm)}
-                      for r in self.cases.itertuples()],
+            "cases": [{"case": int(r["case"]), "activity": r["activity"],
+                       "predicted_MPa": float(r[f"pred_{m}_MPa"]),
+                       "measured_MPa": float(r["measured_MPa"]),
+                       "harsim_MPa": float(r["harsim_MPa"]),
+                       "predicted_by_model_MPa": {k: float(r[f"pred_{k}_MPa"])
+                                                  for k in self.models
+                                                  if f"pred_{k}_MPa" in r},
+                       "compression_N": float(r["compression_N"]),
+                       "bending_Nm": float(r["bending_Nm"])}
+                      for r in self.cases.to_dict("records")],
             **self.metrics[m],
             "models": self.metrics,
             "calibration": self.calibration,
@@ -91,7 +95,7 @@ def fit_calibrated(compression, bending, measured, area: float) -> tuple[float, 
     return float(a * area), float(a / b)
 
 
-def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "calibrated"
+def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "harsim"
                    ) -> ValidationResult:
     """Evaluate every case file in ``folder`` and compare with the published values."""
     folder = Path(folder)
@@ -125,7 +129,7 @@ def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "ca
                "area_m2": float(areas[k]),
                "warnings": "; ".join(str(w) for w in ev.warnings)}
         for name in MODELS:
-            row[f"{name}_MPa"] = float(intradiscal_pressure(
+            row[f"pred_{name}_MPa"] = float(intradiscal_pressure(
                 ev.compression[0, k], ev.bending[0, k], model=name, areas=areas[k],
                 dynamic=ev.dynamic) / 1e6)
         row["dynamic"] = ev.dynamic
@@ -134,8 +138,8 @@ def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "ca
             case2 = table3_comparison(ev)
     cases = pd.DataFrame(rows).sort_values("case").reset_index(drop=True)
     calibration = _calibrate(cases)
-    out = {name: metrics(cases[f"{name}_MPa"], cases.measured_MPa) for name in MODELS}
-    out["calibrated"] = {**metrics(cases.calibrated_MPa, cases.measured_MPa),
+    out = {name: metrics(cases[f"pred_{name}_MPa"], cases.measured_MPa) for name in MODELS}
+    out["calibrated"] = {**metrics(cases.pred_calibrated_MPa, cases.measured_MPa),
                          **{f"loo_{k}": v for k, v in
                             metrics(cases.calibrated_loo_MPa, cases.measured_MPa).items()}}
     out["harsim_paper"] = metrics(cases.harsim_MPa, cases.measured_MPa)
@@ -155,7 +159,7 @@ def _calibrate(cases: pd.DataFrame) -> dict:
     y = cases.measured_MPa.to_numpy() / scale
     area = float(cases.area_m2.iloc[0])
     k, d = fit_calibrated(N, M, y, area)
-    cases["calibrated_MPa"] = scale * k * (N + np.abs(M) / d) / area / 1e6
+    cases["pred_calibrated_MPa"] = scale * k * (N + np.abs(M) / d) / area / 1e6
     loo = np.empty(len(cases))
     for i in range(len(cases)):
         keep = np.arange(len(cases)) != i

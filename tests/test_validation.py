@@ -1,0 +1,59 @@
+"""``harsim-opt validate``: the ten in-vivo cases and the thoracic case run, with metrics
+for every pressure model and the leave-one-out error of the calibrated one."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harsim_opt.cli import main
+from harsim_opt.validation.run import fit_calibrated, metrics, run_validation
+
+CASES = Path(__file__).parents[1] / "studies" / "validation"
+
+
+@pytest.fixture(scope="module")
+def result():
+    return run_validation(CASES)
+
+
+def test_all_cases_run_with_metrics(result, capsys):
+    assert list(result.cases.case) == list(range(1, 11))
+    assert {"harsim", "physiological", "calibrated", "harsim_paper"} <= set(result.metrics)
+    for m in result.metrics.values():
+        assert np.isfinite([m["mae_MPa"], m["rmse_MPa"], m["r"]]).all()
+    paper = result.metrics["harsim_paper"]  # HARSIM's own figures from Table 2
+    assert paper["mae_MPa"] == pytest.approx(0.107, abs=0.0005)
+    assert paper["rmse_MPa"] == pytest.approx(0.183, abs=0.001)
+    cal = result.metrics["calibrated"]
+    assert cal["loo_mae_MPa"] >= cal["mae_MPa"] - 1e-12  # held-out cannot beat in-sample
+    assert result.thoracic is not None and result.thoracic["measured_MPa"] == 2.77
+    assert len(result.table3) == 24
+    with capsys.disabled():
+        print("\nvalidation:", {k: {a: round(b, 3) for a, b in v.items()}
+                                for k, v in result.metrics.items()})
+
+
+def test_metrics_and_fit_on_known_data():
+    r = np.corrcoef([1, 2, 3], [1, 2, 4])[0, 1]
+    assert metrics([1, 2, 3], [1, 2, 4]) == pytest.approx(
+        {"mae_MPa": 1 / 3, "rmse_MPa": np.sqrt(1 / 3), "r": r})
+    N, M = np.array([300.0, 500, 200, 400]), np.array([5.0, 100, 60, 20])
+    k, d, area = 1.4, 0.06, 1.8e-3
+    y = k * (N + M / d) / area / 1e6
+    assert fit_calibrated(N, M, y, area) == pytest.approx((k, d))
+
+
+def test_validate_command_json(capsys, tmp_path):
+    page = tmp_path / "validation.html"
+    code = main(["validate", "--cases", str(CASES), "--json", "--report", str(page)])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0 and page.exists()
+    assert {"cases", "mae_MPa", "rmse_MPa", "r"} <= set(data)
+    assert len(data["cases"]) == 10
+    assert {"case", "activity", "predicted_MPa", "measured_MPa", "harsim_MPa"} <= set(
+        data["cases"][0])
+    assert data["cases"][0]["harsim_MPa"] == 0.46 and data["cases"][0]["measured_MPa"] == 0.48
