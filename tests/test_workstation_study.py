@@ -10,7 +10,13 @@ STUDY = Path(__file__).parents[1] / "studies" / "workstation_height.toml"
 
 
 def test_best_height_rises_with_stature(tmp_path, capsys):
-    result = run_study(load_study(STUDY), reduced=True, executor="local",
+    """The example's reduced run, with a third person between its smallest and tallest."""
+    text = STUDY.read_text().replace('people = ["female P5", "male P95"]',
+                                     'people = ["female P5", "female P95", "male P95"]')
+    assert "female P95" in text
+    study = tmp_path / "workstation_height.toml"
+    study.write_text(text)
+    result = run_study(load_study(study), reduced=True, executor="local",
                        results_path=tmp_path / "ws")
     people = sorted(result.per_person, key=lambda p: p["stature_m"])
     heights = [p["best"]["table_height"] for p in people]
