@@ -51,6 +51,14 @@ class TaskTemplate:
     question: str
 
 
+def _objective(comment: str, *, balance: bool) -> str:
+    """The objective block shared by the templates: peak IDP for the worst person,
+    reachable postures (and balance)."""
+    text = (f"\n{comment}[objective]\naggregate = \"worst\"\n\n"
+            "[[constraint]]\nkind = \"reachable\"\n")
+    return text + ("\n[[constraint]]\nkind = \"balance\"\n" if balance else "")
+
+
 _HEADER = """\
 # {title}
 #
@@ -201,17 +209,8 @@ stance = "standing"
 strategy = "${strategy}"
 hold = { item = "box", hands = ["l", "r"] }
 """,
-    """
-# What is ranked: the peak IDP over all disc levels, for the worst person.
-[objective]
-aggregate = "worst"
-
-[[constraint]]
-kind = "reachable"
-
-[[constraint]]
-kind = "balance"
-""",
+    _objective("# What is ranked: the peak IDP over all disc levels, for the worst person.\n",
+               balance=True),
     """
 # How: every combination of strategy and origin is evaluated for every person, ranked.
 [method]
@@ -258,16 +257,7 @@ segment = "hand_r"
 point = "grip_r"
 mass_kg = 1.0
 """,
-    """
-[objective]
-aggregate = "worst"
-
-[[constraint]]
-kind = "reachable"
-
-[[constraint]]
-kind = "balance"
-""",
+    _objective('', balance=True),
     """
 # How: a grid over both variables (points per variable), so the report can show the
 # objective along each; sampling = "lhs" with samples = N for a Latin hypercube instead.
@@ -337,13 +327,7 @@ position = [0.30, 0.12, "${table_height} + 0.02"]
 landmark = "grip_r"
 position = [0.30, -0.12, "${table_height} + 0.02"]
 """,
-    """
-[objective]
-aggregate = "worst"
-
-[[constraint]]
-kind = "reachable"
-""",
+    _objective('', balance=False),
     """
 # How: three variables, so differential evolution (scipy, seeded) and a local polish.
 [method]
