@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import html
+import pandas as pd
 
 from ..report.io import write_atomic
 
@@ -22,10 +22,7 @@ def format_validation(result) -> str:
         if "loo_mae_MPa" in v:
             lines.append(f"{'  leave-one-out':<16}{v['loo_mae_MPa']:8.3f}"
                          f"{v['loo_rmse_MPa']:8.3f}{v['loo_r']:8.3f}")
-    c = result.calibration
-    lines += ["", f"calibrated model: IDP = k (N + |M|/d) / A with k = {c['k']:.3f}, "
-                  f"d = {100 * c['moment_arm_m']:.2f} cm, A = {c['area_m2'] * 1e6:.0f} mm² "
-                  f"(k and d fitted on {c['fitted_on']})"]
+    lines += ["", _calibration_text(result.calibration)]
     if result.table3 is not None:
         t = result.table3
         lines += ["", "case 2 against the paper's Table 3 (ours / paper)",
@@ -46,8 +43,70 @@ def format_validation(result) -> str:
     return "\n".join(lines)
 
 
+def _calibration_text(c: dict) -> str:
+    return (f"calibrated model: IDP = k (N + |M|/d) / A with k = {c['k']:.3f}, "
+            f"d = {100 * c['moment_arm_m']:.2f} cm, A = {c['area_m2'] * 1e6:.0f} mm² "
+            f"(k and d fitted on {c['fitted_on']}; see the leave-one-out row)")
+
+
+def validation_page(result) -> str:
+    """The comparison as an interactive page: predicted against measured L4/L5 pressure
+    for every model, case 2 level by level against Table 3, the thoracic case."""
+    import plotly.graph_objects as go
+
+    from ..report import Heading, Paragraph, Table, build_page
+
+    cases, m = result.cases, result.main_model
+    scatter = go.Figure()
+    top = float(max(cases.measured_MPa.max(), cases.filter(like="pred_").max().max())) * 1.1
+    scatter.add_trace(go.Scatter(x=[0, top], y=[0, top], mode="lines", name="equality",
+                                 line={"dash": "dot", "color": "#999"}))
+    for name, col in [("HARSIM (paper)", "harsim_MPa")] + [
+            (k, f"pred_{k}_MPa") for k in result.metrics if f"pred_{k}_MPa" in cases]:
+        scatter.add_trace(go.Scatter(x=cases.measured_MPa, y=cases[col], mode="markers+text",
+                                     text=cases.case.astype(str), textposition="top center",
+                                     name=name))
+    scatter.update_layout(title="L4/L5 intradiscal pressure: predicted against in vivo",
+                          xaxis_title="measured, Wilke et al. 2001 (MPa)",
+                          yaxis_title="predicted (MPa)")
+    items = [Heading("Ten activities at L4/L5"), scatter,
+             Table(cases[["case", "activity", f"pred_{m}_MPa", "measured_MPa", "harsim_MPa",
+                          "compression_N", "bending_Nm"]].rename(columns={
+                 f"pred_{m}_MPa": f"predicted ({m}) MPa", "measured_MPa": "measured MPa",
+                 "harsim_MPa": "HARSIM MPa", "compression_N": "compression N",
+                 "bending_Nm": "bending moment N·m"}),
+                   caption="Predicted, measured and HARSIM's values; compression and bending "
+                           "moment at L4/L5 from the evaluator."),
+             Table(pd.DataFrame(result.metrics).T.reset_index(
+                 names="model"), caption="Errors against the measured values (MPa)."),
+             Paragraph(_calibration_text(result.calibration), note=True)]
+    if result.table3 is not None:
+        t = result.table3
+        fig = go.Figure()
+        for col, name in (("idp_MPa", "this model"), ("paper_idp_MPa", "HARSIM Table 3")):
+            fig.add_trace(go.Scatter(x=t.level, y=t[col], mode="lines+markers", name=name))
+        fig.update_layout(title="Case 2: IDP at every level", yaxis_title="IDP (MPa)")
+        items += [Heading("Case 2 against the paper's Table 3"), fig, Table(t)]
+    if result.thoracic is not None:
+        th = result.thoracic
+        items += [Heading("Thoracic case"), Paragraph(
+            f"Peak thoracic IDP {th['peak_thoracic_MPa']:.2f} MPa at {th['level']}, measured "
+            f"{th['measured_MPa']:.2f} MPa (Polga et al. 2004): "
+            f"{100 * th['relative_error']:+.0f} %."),
+                  Table(pd.DataFrame(th["table4"]),
+                        caption="Against HARSIM's Table 4 (MPa).")]
+    v = result.metrics[m]
+    summary = [f"Ten in-vivo activities at L4/L5, {m} model: MAE {v['mae_MPa']:.3f} MPa, "
+               f"RMSE {v['rmse_MPa']:.3f} MPa, r {v['r']:.3f}. HARSIM's own: MAE "
+               f"{result.metrics['harsim_paper']['mae_MPa']:.3f} MPa."]
+    refs = ["Wilke H, Neef P, Hinz B, Seidel H, Claes L (2001) Intradiscal pressure together "
+            "with anthropometric data - a data set for the validation of models. Clin Biomech "
+            "16 Suppl 1:S111-S126.",
+            "Polga DJ et al. (2004) Measurement of in vivo intradiscal pressure in healthy "
+            "thoracic intervertebral discs. Spine 29(12):1320-1324."]
+    return build_page("harsim_opt validation", summary, items, references=refs)
+
+
 def write_validation_report(result, path) -> None:
-    """The comparison as a plain page (written atomically)."""
-    text = html.escape(format_validation(result))
-    write_atomic(path, "<!DOCTYPE html><html><head><meta charset='utf-8'><title>harsim_opt "
-                       f"validation</title></head><body><pre>{text}</pre></body></html>")
+    """Write the validation page atomically."""
+    write_atomic(path, validation_page(result))
