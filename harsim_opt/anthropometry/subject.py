@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
-from scipy.stats import norm
+from scipy.special import ndtri  # the standard normal quantile, as scipy.stats.norm.ppf
 
 from harsim_opt.anthropometry import _data
 from harsim_opt.errors import InputError
@@ -147,8 +147,8 @@ def percentile_value(measure: str, sex: str, percentile: float, age_group: str =
     hit = np.flatnonzero(ps == p)
     if hit.size:
         return float(vs[hit[0]])
-    z = norm.ppf(ps / 100.0)
-    zq = float(norm.ppf(p / 100.0))
+    z = ndtri(ps / 100.0)
+    zq = float(ndtri(p / 100.0))
     if zq < z[0]:
         return float(vs[0] + (zq - z[0]) * (vs[1] - vs[0]) / (z[1] - z[0]))
     if zq > z[-1]:
