@@ -27,6 +27,10 @@ _SKELETON_CACHE_SIZE = 16
 #: Most warnings kept per row (the rest are counted).
 _MAX_WARNINGS = 12
 
+#: Errors that fail one design point (recorded with their reason) without stopping the
+#: study: bad input for that point, and numerical failures of its solvers.
+POINT_ERRORS = (HarsimError, ArithmeticError, np.linalg.LinAlgError, ValueError)
+
 
 def skeleton_of(person):
     """The person's skeleton, built once per process."""
@@ -124,6 +128,10 @@ def _outcome(study, ev, i: int, warnings: list) -> dict:
     return row
 
 
+def _reason(exc: BaseException) -> str:
+    return str(exc) if isinstance(exc, HarsimError) else f"{type(exc).__name__}: {exc}"
+
+
 def _failed(reason: str) -> dict:
     return {"objective_MPa": np.nan, "peak_idp_MPa": np.nan, "peak_level": "",
             "feasible": False, "failed": True, "reason": reason, "violations": "",
@@ -169,8 +177,8 @@ def evaluate_designs(study, person, designs: Sequence[Mapping], *, source: str,
         try:
             data = study.fill(design, person, refs)
             scenario = scenario_from_dict({**data, "subject": subject})
-        except HarsimError as exc:
-            base.update(_failed(f"scenario: {exc}"))
+        except POINT_ERRORS as exc:
+            base.update(_failed(f"scenario: {_reason(exc)}"))
             continue
         if scenario.task is not None:
             tasks.append((i, scenario))
@@ -185,8 +193,8 @@ def evaluate_designs(study, person, designs: Sequence[Mapping], *, source: str,
         try:
             ev, _ = evaluate_scenario(dataclasses.replace(scenario, subject=sk.subject), sk)
             rows[i].update(_outcome(study, ev, 0, list(ev.warnings)))
-        except HarsimError as exc:
-            rows[i].update(_failed(str(exc)))
+        except POINT_ERRORS as exc:
+            rows[i].update(_failed(_reason(exc)))
     return rows
 
 
@@ -202,8 +210,8 @@ def _evaluate_group(study, sk, members, rows, scenario_posture) -> None:
         try:
             qs.append(scenario_posture(sk, sc.posture))
             ok.append(i)
-        except HarsimError as exc:
-            rows[i].update(_failed(f"posture: {exc}"))
+        except POINT_ERRORS as exc:
+            rows[i].update(_failed(f"posture: {_reason(exc)}"))
     if not ok:
         return
 
@@ -221,16 +229,16 @@ def _evaluate_group(study, sk, members, rows, scenario_posture) -> None:
                 per[k].append(w)
         for k, i in enumerate(ok):
             rows[i].update(_outcome(study, ev, k, per[k]))
-    except HarsimError as exc:
+    except POINT_ERRORS as exc:
         if len(ok) == 1:
-            rows[ok[0]].update(_failed(str(exc)))
+            rows[ok[0]].update(_failed(_reason(exc)))
             return
         for q, i in zip(qs, ok):
             try:
                 ev = run(q[None])
                 rows[i].update(_outcome(study, ev, 0, list(ev.warnings)))
-            except HarsimError as exc1:
-                rows[i].update(_failed(str(exc1)))
+            except POINT_ERRORS as exc1:
+                rows[i].update(_failed(_reason(exc1)))
 
 
 def run_points(task: Mapping) -> list[dict]:
