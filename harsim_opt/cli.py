@@ -69,6 +69,8 @@ def _add_evaluate(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario TOML file (see studies/scenarios/)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--pressure-model", help="override the scenario's pressure model")
+    p.add_argument("--report", metavar="PATH",
+                   help="also write a page: the posture in 3D, loads along the spine, table")
 
 
 @command("evaluate", "evaluate one scenario: forces, moments and IDP at every joint")
@@ -88,7 +90,17 @@ def _cmd_evaluate(args) -> int:
                              f"must be one of {', '.join(MODELS)}")
         scenario = dataclasses.replace(
             scenario, options={**scenario.options, "pressure_model": args.pressure_model})
-    ev, _ = evaluate_scenario(scenario)
+    from .body import build_skeleton
+
+    skeleton = build_skeleton(scenario.subject)
+    ev, q = evaluate_scenario(scenario, skeleton)
+    if args.report:
+        from .report import write_atomic
+        from .report.evaluation import evaluation_page
+
+        write_atomic(args.report, evaluation_page(ev, skeleton, q,
+                                                  title=scenario.title or str(args.scenario),
+                                                  subject=scenario.subject.label))
     if args.json:
         print(json.dumps({"scenario": str(args.scenario), "title": scenario.title,
                           "subject": scenario.subject.label, **ev.to_dict()}, indent=2))

@@ -108,3 +108,11 @@ def test_evaluate_task_scenarios(capsys, name):
     data = json.loads(out)
     assert code == 0 and data["prediction"]["target_distance"]
     assert all(np.isfinite(j["axial_N"]) for j in data["joints"])
+
+
+def test_evaluate_report_page(capsys, tmp_path):
+    page = tmp_path / "case2.html"
+    code, _, _ = run(capsys, "evaluate", str(CASE2), "--report", str(page))
+    text = page.read_text()
+    assert code == 0 and "scatter3d" in text and "L4/L5" in text
+    assert "<script src=" not in text  # plotly.js inlined: the page works offline

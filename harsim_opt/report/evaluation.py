@@ -1,0 +1,89 @@
+"""A page for one evaluated posture: the mannequin in 3D, loads along the spine, the table.
+
+Units on the page: cm for the figure's axes, N, N·m and MPa in the charts and table.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..body import landmark, pose, spine_geometry
+from ..names import LEVELS, SEGMENTS, SIDES
+from .page import Heading, Paragraph, Table, build_page
+
+#: Where the shoulder girdle is drawn from: the T1/T2 level.
+_T1T2 = LEVELS.index("T1/T2")
+
+#: Lines drawn for the limbs: landmark chains per side.
+_LIMB_CHAINS = (("acromion", "shoulder", "elbow", "wrist", "fingertip"),
+                ("hip", "knee", "ankle", "heel", "toe", "ankle"))
+
+
+def mannequin_figure(skeleton, q, evaluation=None, posture: int = 0):
+    """plotly 3D stick figure of a posture (cm, true proportions), with the support
+    forces of an evaluation drawn as arrows (1 cm per 10 N)."""
+    import plotly.graph_objects as go
+
+    p = pose(skeleton, np.atleast_2d(q)[posture:posture + 1])
+    nodes, _ = spine_geometry(p)
+    fig = go.Figure()
+
+    def line(points, name, color, width=6):
+        pts = np.asarray(points, np.float32) * 100
+        fig.add_trace(go.Scatter3d(x=pts[:, 0], y=pts[:, 1], z=pts[:, 2], mode="lines",
+                                   name=name, line={"color": color, "width": width},
+                                   showlegend=False))
+
+    line(np.vstack([nodes[0], landmark(skeleton, p, "vertex")]), "spine", "#c03", 8)
+    pelvis = p.frames[0, SEGMENTS.index("pelvis"), :3, 3]
+    for side in SIDES:
+        for chain in _LIMB_CHAINS:
+            pts = [landmark(skeleton, p, f"{n}_{side}")[0] for n in chain]
+            line(pts, f"limb {side}", "#2a6ebb")
+        line([nodes[0, _T1T2], landmark(skeleton, p, f"acromion_{side}")[0]],
+             "girdle", "#2a6ebb")
+        line([pelvis, landmark(skeleton, p, f"hip_{side}")[0]], "pelvis", "#2a6ebb")
+    line([pelvis, nodes[0, 0]], "sacrum", "#2a6ebb")
+    if evaluation is not None:
+        for s in evaluation.supports:
+            a = s.point[posture]
+            b = a + s.force[posture] / 1000.0  # 10 N per cm
+            line([a, b], s.label, "#2a2", 4)
+    fig.update_layout(scene={"aspectmode": "data", "xaxis_title": "x forward (cm)",
+                             "yaxis_title": "y left (cm)", "zaxis_title": "z up (cm)"},
+                      title="Posture (supports: green arrows, 1 cm per 10 N)",
+                      height=600, margin={"l": 0, "r": 0, "t": 40, "b": 0})
+    return fig
+
+
+def evaluation_page(evaluation, skeleton, q, *, title: str, subject: str = "",
+                    posture: int = 0) -> str:
+    """HTML page of one evaluated posture."""
+    import plotly.graph_objects as go
+
+    df = evaluation.table(posture)
+    spine = df[df.spinal]
+    idp = go.Figure(go.Scatter(x=spine.joint, y=spine.idp_MPa, mode="lines+markers",
+                               name="IDP"))
+    idp.update_layout(title="Intradiscal pressure at every level (sacrum to head)",
+                      yaxis_title="IDP (MPa)")
+    loads = go.Figure()
+    for col, name in (("axial_N", "compression (N)"), ("moment_y_Nm", "flexion moment (N·m)"),
+                      ("moment_z_Nm", "lateral moment (N·m)")):
+        loads.add_trace(go.Scatter(x=spine.joint, y=spine[col], mode="lines+markers",
+                                   name=name))
+    loads.update_layout(title="Compression and bending moments along the spine")
+    peak, level = evaluation.peak_idp()
+    summary = [f"{subject}: peak IDP {peak[posture] / 1e6:.2f} MPa at {level[posture]} "
+               f"({evaluation.pressure_model} model)."]
+    summary += [str(w) for w in evaluation.warnings
+                if getattr(w, "posture", posture) == posture][:10]
+    items = [mannequin_figure(skeleton, q, evaluation, posture), idp, loads,
+             Heading("Every joint"),
+             Table(df.drop(columns=["spinal"]), caption="Forces N, moments N·m, IDP MPa; "
+                   "axial is compression positive; local frames: x along the distal "
+                   "segment, y left, z = x × y."),
+             Paragraph("Moments are those of the part beyond each joint about the joint "
+                       "centre: at a spinal level, the flexion moment of everything above "
+                       "it.", note=True)]
+    return build_page(title, summary, items)
