@@ -163,25 +163,23 @@ _PERSON_LABEL = re.compile(
 
 @dataclass(frozen=True)
 class Person:
-    """One person of a study's population (plain data, picklable).
-
-    ``stature_m`` m and ``mass_kg`` kg; the percentiles are None for people given by
-    their own measurements.
-    """
+    """One person of a study's population: a label and a
+    :class:`~harsim_opt.anthropometry.Subject` (plain data, picklable). The subject's
+    percentiles are None for people given by their own measurements."""
 
     label: str
-    sex: str
-    stature_m: float
-    mass_kg: float
-    age_group: str = "20+"
-    stature_percentile: float | None = None
-    mass_percentile: float | None = None
+    body: Subject
+
+    sex = property(lambda self: self.body.sex)
+    stature_m = property(lambda self: self.body.stature_m)
+    mass_kg = property(lambda self: self.body.mass_kg)
+    age_group = property(lambda self: self.body.age_group)
+    stature_percentile = property(lambda self: self.body.stature_percentile)
+    mass_percentile = property(lambda self: self.body.mass_percentile)
 
     def subject(self) -> Subject:
         """The :class:`~harsim_opt.anthropometry.Subject` of this person."""
-        return Subject(self.sex, self.stature_m, self.mass_kg, age_group=self.age_group,
-                       stature_percentile=self.stature_percentile,
-                       mass_percentile=self.mass_percentile)
+        return self.body
 
     @property
     def key(self) -> str:
@@ -212,8 +210,7 @@ class Person:
                 label += f" mass P{s.mass_percentile:g}"
             if s.age_group != "20+":
                 label += f" {s.age_group}"
-        return cls(label, s.sex, s.stature_m, s.mass_kg, s.age_group, s.stature_percentile,
-                   s.mass_percentile)
+        return cls(label, s)
 
 
 def parse_person(text: str, field_name: str = "person") -> Person:
@@ -737,8 +734,7 @@ def _population(r: _Reader, data: Mapping) -> tuple[tuple[Person, ...], str]:
             if "stature_m" in p or "mass_kg" in p:
                 s = Subject(p.get("sex"), r.number(p, "stature_m", where),
                             r.number(p, "mass_kg", where), age_group=p.get("age_group", "20+"))
-                person = Person(r.string(p, "label", where, s.label), s.sex, s.stature_m,
-                                s.mass_kg, s.age_group)
+                person = Person(r.string(p, "label", where, s.label), s)
             else:
                 person = Person.from_percentiles(
                     p.get("sex"), r.number(p, "stature_percentile", where),
