@@ -211,8 +211,9 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     upper = tuple(s for s in supports if not LOWER_BODY[SEGMENTS.index(s.segment)])
 
     nodes, axes = spine_geometry(p)
-    spine, relax, upper_results, sacrum = _solve_spine(sk, p, nodes, axes, applied, upper,
-                                                       modulus)
+    spine, relax, upper_results, sacrum, notes = _solve_spine(sk, p, nodes, axes, applied,
+                                                              upper, modulus)
+    warnings += notes
     lower_results = _solve_lower_body(sk, p, applied, lower, sacrum, nodes[:, 0])
     results = list(upper_results) + lower_results
 
@@ -254,8 +255,9 @@ class _Fixed:
 
 def _solve_spine(sk, p, nodes, axes, applied: Wrenches, supports, modulus):
     """Spine FEM with the arm transfer group chosen (and re-chosen) from each arm's net
-    force on the trunk. Returns the solution, relaxation, support results and the wrench
-    the spine puts on the sacrum (global, about node 0)."""
+    force on the trunk. Returns the solution, relaxation, support results, the wrench
+    the spine puts on the sacrum (global, about node 0) and warnings for postures whose
+    group did not settle."""
     sec = vertebra_sections(sk.subject)
     model = ChainModel(nodes, axes, sec.A, sec.I_sagittal, sec.I_lateral, sec.J)
     superior = axes[:, VERTEBRAE.index("T1"), 0]
@@ -264,6 +266,7 @@ def _solve_spine(sk, p, nodes, axes, applied: Wrenches, supports, modulus):
     arm_force = {side: applied.select(np.isin(np.arange(len(SEGMENTS)), ARM_SEGMENT_IDS[side])
                                       ).force.sum(axis=1) for side in SIDES}
     toward = {side: arm_toward_head(arm_force[side], superior) for side in SIDES}
+    unsettled = np.zeros(p.n, bool)
     for _ in range(_ARM_ITERATIONS):
         w_loads = spine_weights(applied.segment, toward)
         f = nodal_wrenches(w_loads, applied.point, applied.force, applied.moment, nodes)
@@ -282,11 +285,15 @@ def _solve_spine(sk, p, nodes, axes, applied: Wrenches, supports, modulus):
                 if s in ARM_SEGMENT_IDS[side]:
                     total += r.force
             new[side] = arm_toward_head(total, superior)
-        if all(np.array_equal(new[s], toward[s]) for s in SIDES):
+        unsettled = np.any([new[s] != toward[s] for s in SIDES], axis=0)
+        if not unsettled.any():
             break
         toward = new
+    notes = [f"posture {n}: the arms' supports keep flipping their net force on the trunk, "
+             "so the arm-load group (T1-T3 or C3-C7) did not settle; the last solve is kept"
+             for n in np.flatnonzero(unsettled)]
     clamp = relax.solution.support_reactions[0].values  # wrench of the clamp on node 0
-    return relax.solution, relax, tuple(results), -clamp
+    return relax.solution, relax, tuple(results), -clamp, notes
 
 
 def _fem_supports(supports, seg, points, toward, nodes):
