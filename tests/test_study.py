@@ -6,13 +6,11 @@ line), the value and what is allowed; through the CLI, exit status 2.
 
 from __future__ import annotations
 
-import argparse
-import sys
 import textwrap
 
 import pytest
 
-from harsim_opt.errors import HarsimError, InputError
+from harsim_opt.errors import InputError
 from harsim_opt.study import default_population, expr, load_study, parse_person
 from harsim_opt.study.locate import KeyLocator
 from harsim_opt.study.spec import deep_merge
@@ -60,29 +58,10 @@ def write(tmp_path, text: str, name: str = "study.toml"):
 
 
 def cli(argv: list[str]) -> int:
-    """``harsim-opt ...`` through harsim_opt.cli once ``run``/``new`` are registered there,
-    else through an argparse wrapper that handles errors the same way."""
-    from harsim_opt import cli as main_cli
-    from harsim_opt.study.commands import cmd_new, cmd_run, configure_new, configure_run
+    """``harsim-opt ...`` through the real command."""
+    from harsim_opt.cli import main
 
-    if "run" in main_cli.COMMANDS and "new" in main_cli.COMMANDS:
-        return main_cli.main(argv)
-    parser = argparse.ArgumentParser(prog="harsim-opt")
-    sub = parser.add_subparsers(dest="command", required=True)
-    for name, conf, func in (("run", configure_run, cmd_run), ("new", configure_new, cmd_new)):
-        p = sub.add_parser(name)
-        conf(p)
-        p.set_defaults(func=func)
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except HarsimError as exc:
-        print(f"harsim-opt {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"harsim-opt {args.command}: error: {exc.filename}: {exc.strerror}",
-              file=sys.stderr)
-        return 2
+    return main(argv)
 
 
 # --------------------------------------------------------------------------- good files

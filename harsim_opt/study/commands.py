@@ -23,7 +23,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..errors import HarsimError, InputError
+from ..errors import InputError
 
 EXIT_OK, EXIT_NO_DESIGN, EXIT_INTERRUPTED = 0, 1, 130
 
@@ -225,24 +225,3 @@ def cmd_new(args: argparse.Namespace) -> int:
             print(f"run it with: harsim-opt run {path}")
         return EXIT_OK
     return run_and_report(study, args)
-
-
-def main(argv: list[str] | None = None) -> int:  # pragma: no cover - for direct use
-    """``python -m harsim_opt.study.commands run|new ...`` until the CLI registers them."""
-    parser = argparse.ArgumentParser(prog="harsim-opt")
-    sub = parser.add_subparsers(dest="command", required=True)
-    for name, configure, func in (("run", configure_run, cmd_run),
-                                  ("new", configure_new, cmd_new)):
-        p = sub.add_parser(name)
-        configure(p)
-        p.set_defaults(func=func)
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except HarsimError as exc:
-        print(f"harsim-opt {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
