@@ -21,7 +21,6 @@ import numpy as np
 
 from ..body import Skeleton
 from ..body.dh import forward
-from ..body.kinematics import subtree_com_jacobian
 
 
 @dataclass
@@ -64,6 +63,10 @@ class Kinematics:
         # a proximal to (or equal to) b, by row order (parents come first)
         rows = self.row_of_dof
         self.proximal = rows[:, None] <= rows[None, :]
+        self.prismatic_dof = np.flatnonzero(~self.revolute_dof)
+        # subtree masses and mass-weighted membership for the centre-of-mass Jacobian
+        self.mc_weights = self.moves_segment * self.mass  # (N_DOF, 44), kg
+        self.m_sub = self.mc_weights.sum(axis=1)
 
     def row_frames(self, q: np.ndarray) -> np.ndarray:
         """World frames after every DH row, ``(R, 4, 4)``, for one posture ``q``."""
@@ -86,18 +89,39 @@ class Kinematics:
                        ) -> tuple[np.ndarray, np.ndarray]:
         """Linear and angular Jacobians ``(k, 3, N_DOF)`` of world points ``(k, 3)`` fixed
         in ``segments (k,)`` (indices)."""
-        on = self.path[self.segment_row[segments]][:, self.row_of_dof]  # (k, N_DOF)
-        lever = points[:, None, :] - ks.origin[None]  # (k, N_DOF, 3)
-        lin = np.where(self.revolute_dof[None, :, None], np.cross(ks.axis[None], lever),
-                       ks.lin_axis[None])
-        lin = lin * on[..., None]
-        ang = ks.axis[None] * on[..., None]
-        return np.swapaxes(lin, 1, 2), np.swapaxes(ang, 1, 2)
+        J = self.point_jacobians(ks, self.on(segments), points)
+        return J[:, :3], J[:, 3:]
+
+    def on(self, segments: np.ndarray) -> np.ndarray:
+        """Which DOFs move each of ``segments (k,)``: ``(k, N_DOF)`` bool."""
+        return self.path[self.segment_row[segments]][:, self.row_of_dof]
+
+    def point_jacobians(self, ks: KinState, on: np.ndarray, points: np.ndarray
+                        ) -> np.ndarray:
+        """Stacked linear and angular Jacobians ``(k, 6, N_DOF)`` of world points
+        ``(k, 3)`` moved by the DOFs ``on`` (:meth:`on`); the cross products ``z × (p - o)``
+        written out per component (``np.cross`` costs several times more at this size)."""
+        ax, o = ks.axis.T, ks.origin.T  # (3, N_DOF)
+        lx, ly, lz = (points[:, i, None] - o[i] for i in range(3))  # (k, N_DOF) each
+        J = np.empty((len(points), 6, self.n_dof))
+        J[:, 0] = ax[1] * lz - ax[2] * ly
+        J[:, 1] = ax[2] * lx - ax[0] * lz
+        J[:, 2] = ax[0] * ly - ax[1] * lx
+        J[:, :3, self.prismatic_dof] = ks.lin_axis[self.prismatic_dof].T
+        J[:, 3:] = ax
+        J *= on[:, None, :]
+        return J
 
     def com_jacobian(self, ks: KinState) -> np.ndarray:
-        """Jacobian ``(3, N_DOF)`` of the whole-body centre of mass."""
-        return subtree_com_jacobian(self.moves_segment, self.mass, ks.com, ks.lin_axis,
-                                    ks.origin, self.revolute_dof).T
+        """Jacobian ``(3, N_DOF)`` of the whole-body centre of mass
+        (:func:`harsim_opt.body.kinematics.subtree_com_jacobian`, its constant sums kept)."""
+        v = self.mc_weights @ ks.com - self.m_sub[:, None] * ks.origin  # (N_DOF, 3)
+        a = ks.axis
+        turn = np.stack([a[:, 1] * v[:, 2] - a[:, 2] * v[:, 1],
+                         a[:, 2] * v[:, 0] - a[:, 0] * v[:, 2],
+                         a[:, 0] * v[:, 1] - a[:, 1] * v[:, 0]])
+        slide = self.m_sub * ks.lin_axis.T
+        return np.where(self.revolute_dof, turn, slide) / self.M
 
     def force_hessian(self, ks: KinState, segments: np.ndarray, J_lin: np.ndarray,
                       forces: np.ndarray) -> np.ndarray:

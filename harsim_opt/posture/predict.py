@@ -36,18 +36,34 @@ Design choices, each forced by a measurement on the lifting and table tasks:
   curvature ``Σ (w e)·∇²p``: iterations then converge linearly (ratio ~0.75 per step for
   the arm's elbow-shoulder valley). Once every task error is below
   :attr:`Settings.newton_radius` that curvature is added (:func:`.fastkin.Kinematics.
-  force_hessian`), projected onto the positive semidefinite cone.
+  force_hessian`), projected onto the positive semidefinite cone. The curvature shapes
+  only the path, not the converged point (the gradient terms fix that), so through the
+  multiplier phase (a step below :attr:`Settings.curvature_step` right after a shift
+  update) the previous factor is kept: recomputing it (``force_hessian`` and ``eigh``,
+  ~0.4 ms) in each iteration of a warm sweep point saved no iteration.
 * **Levenberg-Marquardt damping with a watchdog**, not a box trust region: a box makes
   dozens of bounds active at once, where ADMM needs thousands of iterations and
   polishing fails. ``λ`` (per rad², per m²) is multiplied by 4 after a step that raised
   the merit ``f + ½ν|v|²`` (task errors and discomfort ``f``, constraint violations
   ``v``) and halved after one that lowered it; it damps the oscillation at singular
-  configurations (a straight arm at its elbow limit).
+  configurations (a straight arm at its elbow limit). Merits before and after a shift
+  update are not comparable, so after a shift update ``λ`` is halved as after an accepted
+  step (left frozen, it damped the whole multiplier phase: one iteration more per warm
+  sweep point; comparing the merits under the old shifts instead raised ``λ`` and froze
+  the shifts of a reachable target 1 µm short).
 
 Iterations stop when the largest step component is below
 :attr:`Settings.step_tolerance` (rad or m) and the shifts have settled, or after
 :attr:`Settings.max_iterations`. The result is a :class:`PosturePrediction`: failures,
 unreachable targets and violated constraints are reported in it, never raised.
+
+Speed (P50 man, one core, ``harsim-opt bench posture``): a warm sweep point (table height
+moved by 1 cm, started from the previous prediction and its shifts) takes a median of 8
+iterations, ~20 ms: per iteration OSQP ~0.8 ms (update and solve), kinematics ~0.3 ms,
+terms ~0.2 ms, QP assembly ~0.2 ms. The iteration count is set by the multiplier phase:
+each shift update cuts the remaining target error by a factor of ~30-80 (about ``1 + wσ``,
+``σ`` the targets' compliance), and stopping needs a shift change below 1e-9 and a step
+below 1e-8. Cold table tasks take ~16 iterations, ~40 ms; crate lifts 19-29, ~75 ms.
 
 Determinism. Every prediction resets the OSQP state it uses (warm start, rho) and the
 adaptive-rho interval is fixed, so the same task, workplace and start give bit-identical
@@ -160,6 +176,7 @@ class Settings:
     merit_penalty: float = 1e6  # per m² (per rad²): ν of the watchdog's merit function
     second_order: bool = True  # add the task errors' curvature near the solution
     newton_radius: float = 0.1  # m (rad): ... once every task error is below this
+    curvature_step: float = 1e-3  # rad (m): ... and kept after steps smaller than this
     # geometry of balance and contacts
     balance_margin: float = 0.02  # m: the support polygon is shrunk by this much
     balance_min_normal_z: float = 0.1  # rests on surfaces with a smaller normal z do not bear
@@ -509,27 +526,20 @@ class _Problem:
         self.rows = np.concatenate([sk.segment_row[self.seg], sk.segment_row]).astype(int)
         self.K = len(points)
         self.kin = kinematics if kinematics is not None else Kinematics(sk)
+        self.on = self.kin.on(self.seg)
         #: multiplier estimates ``y`` per task term (augmented Lagrangian shifts: the
         #: term's residual is ``e + y / w``), updated near convergence
         self.shifts: dict[str, np.ndarray] = {}
         self.frozen = False
         self.last_error: float | None = None
-        self.feet_rows: list = []
         self.contact_forces = np.zeros((self.K, 3))
         self.deltas: dict[str, np.ndarray] = {}
         self.force_maps: dict[str, list] = {}
 
         # structural dependency of each point (and of the centre of mass) on z
-        tree = sk.tree
-        moving = tree.dof >= 0
-        nz = rmap.S != 0
-
-        def dep(row):
-            dofs = tree.dof[sk.row_path[row] & moving]
-            return nz[dofs].any(axis=0)
-
-        self.dep = np.array([dep(r) for r in sk.segment_row[self.seg]]).reshape(self.K, rmap.n)
-        self.dep_com = np.array([dep(r) for r in sk.segment_row]).any(axis=0)
+        nz = (rmap.S != 0).astype(float)
+        self.dep = (self.on @ nz) > 0  # (K, n)
+        self.dep_com = nz[self.kin.moves_segment.any(axis=1)].any(axis=0)
 
         # rests that bear weight join the support polygon
         self.i_bearing = [j for j, r in enumerate(res.rests)
@@ -567,7 +577,39 @@ class _Problem:
         self.largest = np.where(rmap.translation, settings.max_translation_step,
                                 settings.max_rotation_step)
         self._place()
-        self.pattern: Pattern | None = None
+        self._feet_rows()
+        #: without bearing rests the support polygon is the feet's, fixed
+        self.fixed_edges = (_edges(self.polygon(None), self.poly_capacity)
+                            if self.poly_capacity and not self.i_bearing else None)
+
+    def _feet_rows(self):
+        """The rows of the feet equalities: per foot seven independent equalities fix the
+        foot (6 DOF) and the toes: heel x, y, z; ball (MTP) lateral position and z; toe-tip
+        z; roll. ``feet_rows`` holds (point, direction) per row, None for a roll row."""
+        c, sn = np.cos(self.res.placement[2]), np.sin(self.res.placement[2])
+        ex, ey, ez = np.eye(3)
+        lateral = np.array([-sn, c, 0.0])
+        rows, labels, targets, heels, points = [], [], [], [], []
+        for (bp, tgt), i in zip(self.res.feet, self.i_feet, strict=True):
+            kind = bp.name.split("_")[0]
+            for d in {"heel": (ex, ey, ez), "mtp": (lateral, ez), "toe": (ez,)}[kind]:
+                rows.append((i, d))
+                targets.append(tgt)
+                labels.append(f"feet on floor {bp.name}")
+            if kind == "heel":
+                rows.append(None)
+                heels.append(i)
+                labels.append(f"foot roll {bp.name[-1]}")
+            points += [i] * (len(rows) - len(points))
+        self.feet_rows = rows
+        self.feet_labels = tuple(labels)
+        self.feet_lin = [k for k, r in enumerate(rows) if r is not None]
+        self.feet_roll = [k for k, r in enumerate(rows) if r is None]
+        self.feet_point = np.array([rows[k][0] for k in self.feet_lin], int)
+        self.feet_dir = np.array([rows[k][1] for k in self.feet_lin]).reshape(-1, 3)
+        self.feet_target = np.array(targets).reshape(-1, 3)
+        self.feet_heel = np.array(heels, int)
+        self.feet_mask = self.dep[points].reshape(-1, self.rmap.n)
 
     # placement of the neutral on the floor or the seat: the discomfort's base reference
     def _place(self):
@@ -677,8 +719,9 @@ class _Problem:
         frames = ks.frames
         world = (np.einsum("kij,kj->ki", frames[self.seg, :3, :3], self.local)
                  + frames[self.seg, :3, 3])
-        lin, ang = kin.point_jacobian(ks, self.seg, world)
-        J = np.concatenate([lin, ang], axis=1) @ S  # (K, 6, n)
+        J_dof = kin.point_jacobians(ks, self.on, world)  # (K, 6, N_DOF)
+        J = (J_dof.reshape(-1, S.shape[0]) @ S).reshape(self.K, 6, -1)  # one GEMM
+        lin = J_dof[:, :3]
         J_com = kin.com_jacobian(ks) @ S
         com_body = ks.body_com
         com = com_body
@@ -818,35 +861,21 @@ class _Problem:
             add(f"rest {label}", st.J[a, :3] - st.J[b, :3], st.points[a] - st.points[b],
                 s.rest_weight, self._mask(a, 3) | self._mask(b, 3), [(a, eye), (b, -eye)])
         if res.feet:
-            # per foot seven independent equalities fix the foot (6 DOF) and the toes:
-            # heel x, y, z; ball (MTP) lateral position and z; toe-tip z; roll
-            G, e, mask, labels = [], [], [], []
-            self.feet_rows = []  # (point, direction) of each row; None for a roll row
-            c, sn = np.cos(res.placement[2]), np.sin(res.placement[2])
-            lateral_dir = np.array([-sn, c, 0.0])
-            for (bp, tgt), i in zip(res.feet, self.i_feet, strict=True):
-                kind = bp.name.split("_")[0]
-                dirs = {"heel": (np.eye(3)[0], np.eye(3)[1], np.eye(3)[2]),
-                        "mtp": (lateral_dir, np.eye(3)[2]), "toe": (np.eye(3)[2],)}[kind]
-                for d in dirs:
-                    G.append(d @ st.J[i, :3])
-                    e.append(d @ (st.points[i] - tgt))
-                    mask.append(self.dep[i])
-                    labels.append(f"feet on floor {bp.name}")
-                    self.feet_rows.append((i, d))
-                if kind == "heel":
-                    y = st.frames[self.seg[i], :3, 1]  # the foot's lateral axis
-                    # roll: d(y_z)/dt = (ω × y)_z = ω_x y_y - ω_y y_x
-                    G.append(y[1] * st.J[i, 3] - y[0] * st.J[i, 4])
-                    e.append(y[2])
-                    mask.append(self.dep[i])
-                    labels.append(f"foot roll {bp.name[-1]}")
-                    self.feet_rows.append(None)
-            e = np.array(e)
-            blocks.append(ConstraintBlock("feet on floor", np.array(G), -e, -e, np.array(mask),
-                                          SLACK_GROUPS.index("feet"), tuple(labels)))
+            rows, heels = self.feet_lin, self.feet_heel
+            G = np.empty((len(self.feet_rows), n))
+            e = np.empty(len(self.feet_rows))
+            G[rows] = np.einsum("rj,rjn->rn", self.feet_dir, st.J[self.feet_point, :3])
+            e[rows] = np.einsum("rj,rj->r", self.feet_dir,
+                                st.points[self.feet_point] - self.feet_target)
+            # roll: d(y_z)/dt = (ω × y)_z = ω_x y_y - ω_y y_x, y the foot's lateral axis
+            y = st.frames[self.seg[heels], :3, 1]
+            G[self.feet_roll] = y[:, 1, None] * st.J[heels, 3] - y[:, 0, None] * st.J[heels, 4]
+            e[self.feet_roll] = y[:, 2]
+            blocks.append(ConstraintBlock("feet on floor", G, -e, -e, self.feet_mask,
+                                          SLACK_GROUPS.index("feet"), self.feet_labels))
         if self.poly_capacity:
-            normals, corners, used = _edges(self.polygon(st), self.poly_capacity)
+            normals, corners, used = self.fixed_edges or _edges(self.polygon(st),
+                                                                self.poly_capacity)
             G = normals @ st.J_com[:2]
             lower = s.balance_margin - np.einsum("ij,ij->i", normals, st.com[:2] - corners)
             lower[used:] = -np.inf
@@ -885,13 +914,13 @@ class _Problem:
                        np.full(n, s.damping), self.lower - z, self.upper - z, costs, blocks,
                        SLACK_GROUPS, s.slack_penalty, s.slack_quadratic).with_step(self.largest)
 
-    def curved(self, terms: QPTerms, st: _State) -> QPTerms:
-        """``terms`` with the second-order curvature (Newton model) once every task error
-        is within :attr:`Settings.newton_radius`; far away the Gauss-Newton model is kept
-        (large weighted errors make the second-order part dominate and mislead)."""
+    def curvature(self, st: _State) -> np.ndarray | None:
+        """The second-order curvature factor (Newton model) once every task error is
+        within :attr:`Settings.newton_radius`; far away None, the Gauss-Newton model (large
+        weighted errors make the second-order part dominate and mislead)."""
         if not (self.set.second_order and st.near):
-            return terms
-        return replace(terms, curvature=self._curvature(st, st.forces))
+            return None
+        return self._curvature(st, st.forces)
 
     def _curvature(self, st: _State, forces: np.ndarray) -> np.ndarray:
         """Factor ``L`` of the positive semidefinite part of ``diag(C) + Sᵀ (Σ f_k·∇²p_k) S``
@@ -1159,10 +1188,16 @@ class PosturePredictor:
         terms = prob.terms(z, st)
         merit = _merit(terms, nu)
         lam = s.lm_start
+        curvature, size, shifted = None, np.inf, 0.0
         for _ in range(s.max_iterations):
             damping = np.full(prob.rmap.n, lam + s.damping)
+            if not st.near:
+                curvature = None
+            elif curvature is None or not shifted or size >= s.curvature_step:
+                curvature = prob.curvature(st)  # kept through the multiplier phase
             result, elastic = self._step(
-                prob.curved(terms, st).with_step(prob.largest, damping), reset, prob)
+                replace(terms, curvature=curvature).with_step(prob.largest, damping), reset,
+                prob)
             n_elastic += elastic
             statuses.append(("elastic: " if elastic else "") + result.status)
             if not result.usable:
@@ -1182,7 +1217,9 @@ class PosturePredictor:
             if size < s.step_tolerance and shifted <= s.shift_tolerance:
                 status, converged = "converged", True
                 break
-            if not shifted:  # watchdog: damp more after a step that made things worse
+            if shifted:  # the merits before and after a shift are not comparable: a
+                lam = max(0.5 * lam, s.lm_min)  # small step near the solution is accepted
+            else:  # watchdog: damp more after a step that made things worse
                 lam = (min(4.0 * lam, s.lm_max) if merit_new > merit * (1 + 1e-12) + 1e-300
                        else max(0.5 * lam, s.lm_min))
             merit = merit_new
