@@ -116,3 +116,16 @@ def test_evaluate_report_page(capsys, tmp_path):
     text = page.read_text()
     assert code == 0 and "scatter3d" in text and "L4/L5" in text
     assert "<script src=" not in text  # plotly.js inlined: the page works offline
+
+
+def test_closed_output_pipe_stops_without_a_traceback():
+    import subprocess
+    import sys
+
+    code = "import sys; from harsim_opt.cli import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.Popen([sys.executable, "-c", code, "subject", "--sex", "male", "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader goes away before anything is written
+    err = proc.stderr.read().decode()
+    assert proc.wait() == 141, err
+    assert "Traceback" not in err and "BrokenPipeError" not in err
