@@ -213,6 +213,24 @@ def test_zone_posture_and_rom_warning(male):
         check_rom(male, too_far, strict=True)
 
 
+@pytest.mark.parametrize("knee_deg, hip_deg, warns", [
+    (0, 85, True),     # straight knee: the hamstrings stop hip flexion at 80 deg
+    (0, 75, False),
+    (40, 95, False),   # a bent knee slackens them: 80 + 0.5 x 40 = 100 deg
+    (40, 105, True),
+])
+def test_hamstrings_limit_hip_flexion_by_knee_angle(male, knee_deg, hip_deg, warns):
+    q = male.neutral["standing"].copy()
+    q[DOF_INDEX["knee_flexion_l"]] = np.radians(knee_deg)
+    q[DOF_INDEX["hip_flexion_l"]] = np.radians(hip_deg)
+    found = [w for w in check_rom(male, q) if w.joint == "hip_l" and "hamstrings" in w.axis]
+    assert bool(found) == warns
+    if warns:
+        assert np.isclose(np.degrees(found[0].limit), 80 + 0.5 * knee_deg)
+        with pytest.raises(RangeOfMotionError, match="hamstrings"):
+            check_rom(male, q, strict=True)
+
+
 def test_scapulohumeral_rhythm_150(male):
     gh, st_ = scapulohumeral_split(np.radians(150))
     assert np.isclose(gh / st_, 2.3)  # Braman et al. 2009, raising

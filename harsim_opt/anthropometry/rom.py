@@ -229,6 +229,33 @@ def limb_limit_sources() -> dict[str, tuple[str, str]]:
 
 
 @dataclass(frozen=True)
+class HamstringLimit:
+    """Two-joint limit of hip flexion set by the hamstrings, which span hip and knee:
+    ``hip_flexion <= straight + slope * knee_flexion`` (rad, rad/rad), so a straight
+    knee allows less hip flexion than a bent one; above the hip's own limit this line
+    no longer binds.
+
+    ``straight``: 80 deg, the normal straight-leg raise (Kendall et al. 2005, U);
+    ``slope``: the line through it and the 90-90 test's norm (hip at 90 deg, knee
+    extending to within 20 deg of straight; V3), i.e. (90 - 80) / 20 = 0.5.
+    """
+
+    straight: float
+    slope: float
+
+
+@functools.cache
+def hamstring_limit() -> HamstringLimit:
+    """The knee-dependent hip flexion limit (see :class:`HamstringLimit`)."""
+    slr = float(_limb_row(("limb_rom_supplement", "", "hip",
+                           "flexion with the knee straight (straight-leg raise)")).value_deg)
+    deficit = float(_limb_row(("limb_rom_supplement", "", "knee",
+                               "extension deficit at 90 deg of hip flexion (90-90 test)")
+                              ).value_deg)
+    return HamstringLimit(math.radians(slr), (90.0 - slr) / deficit)
+
+
+@dataclass(frozen=True)
 class ScapulohumeralRatio:
     """Glenohumeral : scapulothoracic rotation ratios (dimensionless).
 

@@ -19,12 +19,13 @@ from .posture import (
     spine_angles,
     spread_zone,
 )
-from .rom import check_rom, dof_limits
+from .rom import check_rom, coupled_limits, dof_limits
 from .skeleton import DOF_INDEX, DOF_NAMES, N_DOF, Skeleton, build_skeleton
 
 __all__ = [
     "DOF_INDEX", "DOF_NAMES", "N_DOF", "Pose", "Skeleton", "as_postures", "build_skeleton",
-    "check_rom", "com_jacobian", "dof_limits", "ground", "jacobian", "landmark", "pose",
+    "check_rom", "com_jacobian", "coupled_limits", "dof_limits", "ground", "jacobian",
+    "landmark", "pose",
     "scapulohumeral_split", "segment_point", "set_arm_elevation", "set_joints",
     "set_spine_zones", "spine_angles", "spine_geometry", "spread_zone",
 ]

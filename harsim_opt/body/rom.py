@@ -3,7 +3,8 @@
 Spinal angles are checked as deviations from neutral standing, per joint (White & Panjabi
 representative values) and per zone (the zone's summed deviation against the regional
 totals, as the seed paper does with Kapandji's); the head joint and the limb joints are
-checked against their anatomical ranges (zero = anatomical position). Tables in
+checked against their anatomical ranges (zero = anatomical position), and hip flexion
+also against the hamstrings' knee-dependent limit (:func:`coupled_limits`). Tables in
 :mod:`harsim_opt.anthropometry.rom`.
 """
 
@@ -11,7 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..anthropometry import head_limits, limb_limits, spine_level_limits, spine_zone_limits
+from ..anthropometry import (
+    hamstring_limit,
+    head_limits,
+    limb_limits,
+    spine_level_limits,
+    spine_zone_limits,
+)
 from ..errors import RangeOfMotionError, RangeOfMotionWarning
 from ..names import LEVELS, SIDES, SPINE_AXES, VERTEBRAE
 from .posture import spine_angles, zone_joints
@@ -66,9 +73,34 @@ def check_rom(skeleton: Skeleton, q, *, strict: bool = False) -> list[RangeOfMot
     _past(dev[:, -1], head[:, 0], head[:, 1], [(LEVELS[-1], a) for a in SPINE_AXES], out)
     cols, lo, hi, names = _limb_columns()
     _past(q[:, cols], lo, hi, names, out)
+    A, b, labels = coupled_limits()
+    slack = q @ A.T - b  # > 0: past the limit
+    for n, k in np.argwhere(slack > _TOL):
+        joint, axis, dof = labels[k]
+        value = q[n, DOF_INDEX[dof]]
+        out.append(RangeOfMotionWarning(joint, axis, float(value), float(value - slack[n, k]),
+                                        int(n)))
     if strict and out:
         raise RangeOfMotionError(f"posture {out[0].posture}: {out[0]} (strict mode)")
     return out
+
+
+def coupled_limits() -> tuple[np.ndarray, np.ndarray, list[tuple[str, str, str]]]:
+    """Limits that join two DOFs, as ``A q <= b``: ``A (m, N_DOF)``, ``b (m,)`` rad, and
+    per row the (joint, axis) of its warning and the DOF it limits.
+
+    One row per leg: hip flexion - slope x knee flexion <= the straight-leg limit
+    (:func:`harsim_opt.anthropometry.hamstring_limit`).
+    """
+    ham = hamstring_limit()
+    A = np.zeros((len(SIDES), len(DOF_NAMES)))
+    labels = []
+    for i, side in enumerate(SIDES):
+        A[i, DOF_INDEX[f"hip_flexion_{side}"]] = 1.0
+        A[i, DOF_INDEX[f"knee_flexion_{side}"]] = -ham.slope
+        labels.append((f"hip_{side}", "hip_flexion with the hamstrings (knee-dependent)",
+                       f"hip_flexion_{side}"))
+    return A, np.full(len(SIDES), ham.straight), labels
 
 
 def dof_limits(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
