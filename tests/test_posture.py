@@ -15,6 +15,7 @@ from harsim_opt.body import (
     dof_limits,
     jacobian,
     pose,
+    set_joints,
     set_spine_zones,
 )
 from harsim_opt.constants import DYNAMIC_FACTOR
@@ -216,6 +217,25 @@ def test_osqp_step_matches_the_cvxpy_reference(sk):
         assert ref.solved and res.solved
         n = qp.terms.n
         np.testing.assert_allclose(res.x[:n], ref.x[:n], atol=1e-5)  # rad (m)
+
+
+def test_hamstrings_limit_is_an_elastic_inequality(sk):
+    """Hips flexed 120 deg with straight knees, 40 deg past the hamstrings' limit: one step
+    undoes at most 0.5 rad of hip flexion plus half of 20 deg of knee flexion (the stoop
+    strategy's knee bound), so the hard QP is infeasible and the elastic form's
+    hamstrings slack takes the rest."""
+    start = set_joints(sk.neutral["standing"], {"hip_flexion_l": 2.1, "hip_flexion_r": 2.1})
+    task = Task(targets=(HandTarget("fingertip_r", [0.3, -0.15, 0.0]),
+                         HandTarget("fingertip_l", [0.3, 0.15, 0.0])), strategy="stoop")
+    assert not build_qp(sk, task, start=start).solve_cvxpy().solved
+    qp = build_qp(sk, task, start=start, elastic=True)
+    assert "slack hamstrings" in qp.matrices.row_names
+    ref, res = qp.solve_cvxpy(), qp.solve_osqp()
+    assert ref.solved and res.usable
+    k = qp.terms.slack_names.index("hamstrings") - qp.terms.n_slack  # slacks come last
+    expected = 2.1 - np.radians(80) - 0.5 - 0.5 * np.radians(20)  # rad
+    assert ref.x[k] == pytest.approx(expected, abs=1e-6)
+    assert res.x[k] == pytest.approx(expected, abs=1e-3)  # OSQP: its last ADMM iterate
 
 
 def test_osqp_object_is_reused_and_updated(sk):

@@ -133,6 +133,25 @@ def test_osqp_and_cvxpy_give_the_same_posture(sk):
     np.testing.assert_allclose(a.q, b.q, atol=1e-4)
 
 
+def test_straight_knees_keep_the_hamstrings_limit(sk):
+    """Fingertips to the floor with straight knees (stoop): the hips stop at the hamstrings'
+    limit, hip flexion <= 80 deg + 0.5 knee flexion, and the trunk does the rest."""
+    task = Task(targets=(HandTarget("fingertip_r", [0.3, -0.15, 0.0]),
+                         HandTarget("fingertip_l", [0.3, 0.15, 0.0])), strategy="stoop")
+    a = predict_posture(sk, task)
+    b = predict_posture(sk, task, settings=Settings(qp_solver="cvxpy"))
+    for r in (a, b):
+        assert r.feasible and r.converged, (r.status, r.target_distance)
+        for side in "lr":
+            hip = r.q[DOF_INDEX[f"hip_flexion_{side}"]]
+            knee = r.q[DOF_INDEX[f"knee_flexion_{side}"]]
+            assert hip <= np.radians(80) + 0.5 * knee + 1e-6
+            assert hip == pytest.approx(np.radians(80) + 0.5 * knee, abs=1e-6)  # binding
+            assert f"hamstrings_{side}" in r.active
+        _check_standing(sk, r)
+    np.testing.assert_allclose(a.q, b.q, atol=1e-4)
+
+
 # --- lifting a 20 kg crate --------------------------------------------------------------
 
 LIFT = Workplace(crate=Crate(mass=20.0, size=[0.3, 0.4, 0.33], position=[0.41, 0.0, 0.0],

@@ -12,7 +12,9 @@ mapped by ``S``) and solves one QP (:mod:`.qp`) for the step ``dz``:
 * bounds: ranges of motion mapped to ``z`` (:mod:`.reduced`), strategy bounds, and a
   largest step (a safety net, normally inactive);
 * equalities: the feet placed flat on the floor (standing; :data:`FOOT_POINTS`);
-* inequalities: balance (the horizontal projection of the centre of mass of body and
+* inequalities: the hamstrings' knee-dependent hip flexion limit per leg,
+  ``A S dz <= b - A q`` (:func:`harsim_opt.body.coupled_limits`, exact: linear in ``q``);
+  balance (the horizontal projection of the centre of mass of body and
   held object inside the support polygon — the convex hull of heel and toe points and of
   points resting on bearing surfaces — shrunk by a margin); optional rests above their
   surface's plane; non-penetration of hand, forearm, thigh, knee (and, for held objects,
@@ -85,7 +87,7 @@ import numpy as np
 import scipy.linalg
 from scipy.spatial.transform import Rotation
 
-from ..body import Skeleton, check_rom, landmark, pose
+from ..body import Skeleton, check_rom, coupled_limits, landmark, pose
 from ..body.kinematics import segment_index
 from ..constants import GRAVITY
 from ..environment import Workplace
@@ -130,7 +132,7 @@ DEFAULT_WEIGHTS: dict[str, float] = {
 #: about 13 cm, capped at half the pan depth).
 ISCHIA_FROM_BACKREST = 0.13
 
-SLACK_GROUPS = ("feet", "balance", "rest", "penetration")
+SLACK_GROUPS = ("feet", "balance", "rest", "penetration", "hamstrings")
 #: Foot points held by equalities (standing): the heel (x, y and height), the ball (the
 #: MTP joint: lateral position and height) and the toe tip (height), at their places in the
 #: neutral stance moved to the foot placement; with the foot's roll (the z component of its
@@ -218,7 +220,7 @@ class PosturePrediction:
         Every target reached (``Settings.target_tolerance``, ``angle_tolerance``), every
         required rest met and no optional rest sunk in (``rest_tolerance``), the feet on
         their places, the centre of mass inside the shrunk support polygon, no penetration
-        (``constraint_tolerance``), and no QP failed.
+        and the hamstrings' limits kept (``constraint_tolerance``), and no QP failed.
     converged : bool
         The step fell below ``Settings.step_tolerance`` with settled shifts.
     status : str
@@ -236,7 +238,8 @@ class PosturePrediction:
         optional rest: the signed gap to the surface's plane (+ lifted off, - sunk in), m.
     active : tuple of str
         Limits active at the result: DOF or zone bounds (``L1/L2_flexion upper``),
-        strategy bounds, ``balance``, ``penetration <point> in <obstacle>``.
+        strategy bounds, ``hamstrings_l``/``_r`` (the knee-dependent hip flexion limit),
+        ``balance``, ``penetration <point> in <obstacle>``.
     balance_margin : float
         Distance of the (combined) centre of mass inside the unshrunk support polygon, m
         (negative outside; nan when there is no polygon).
@@ -574,6 +577,10 @@ class _Problem:
                 if lower[j] > upper[j]:
                     lower[j] = upper[j]
         self.lower, self.upper = lower, upper
+        # limits joining two DOFs, A q <= b, as rows of z (one per leg: the hamstrings)
+        A, self.coupled_b, rows = coupled_limits()
+        self.coupled_A, self.coupled_G = A, A @ rmap.S
+        self.coupled_labels = tuple(f"hamstrings_{dof.rsplit('_', 1)[1]}" for *_, dof in rows)
         self.largest = np.where(rmap.translation, settings.max_translation_step,
                                 settings.max_rotation_step)
         self._place()
@@ -894,6 +901,10 @@ class _Problem:
                 "optional rests", G, lower, np.full(len(rows), np.inf), self.dep[rows],
                 SLACK_GROUPS.index("rest"),
                 tuple(f"rest {res.rests[j].label}" for j in self.i_optional)))
+        G = self.coupled_G
+        blocks.append(ConstraintBlock("hamstrings", G, np.full(len(G), -np.inf),
+                                      self.coupled_b - self.coupled_A @ st.q, G != 0,
+                                      SLACK_GROUPS.index("hamstrings"), self.coupled_labels))
         if self.pen:
             G = np.zeros((len(self.pen), n))
             lower = np.zeros(len(self.pen))
@@ -984,6 +995,9 @@ class _Problem:
                 active.append(f"{self.lower_source[j]} lower")
             if np.isfinite(self.upper[j]) and self.upper[j] - z[j] <= tol:
                 active.append(f"{self.upper_source[j]} upper")
+        gap = self.coupled_b - self.coupled_A @ st.q
+        active += [lab for lab, g in zip(self.coupled_labels, gap, strict=True) if g <= tol]
+        ok &= bool(np.all(gap >= -tol))
         poly = self.polygon(st)
         margin = np.nan
         if self.poly_capacity:

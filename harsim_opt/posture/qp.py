@@ -233,9 +233,10 @@ def assemble(terms: QPTerms, *, elastic: bool = False) -> QPMatrices:
         if elastic and b.slack is not None:
             col = n + mc + b.slack
             mask[:, col] = True
-            low = block.copy()
-            low[:, col] = 1.0
-            add(low, mask, b.lower, np.full(m, np.inf), labels, b.name)
+            if np.any(np.isfinite(b.lower)):
+                low = block.copy()
+                low[:, col] = 1.0
+                add(low, mask, b.lower, np.full(m, np.inf), labels, b.name)
             if np.any(np.isfinite(b.upper)):  # two-sided rows relax both ways
                 high = block.copy()
                 high[:, col] = -1.0
