@@ -276,6 +276,49 @@ def test_warm_start_along_a_sweep(sk):
     np.testing.assert_allclose(frames[-1], warm.q, atol=1e-14)
 
 
+def _table_task(h, x=0.35):
+    return (Task(targets=(HandTarget("grip_r", [x, -0.15, h + 0.12]),
+                          HandTarget("grip_l", [x, 0.15, h + 0.12]))),
+            Workplace(table=Table(height=h, position=[0.2, 0.0])))
+
+
+def test_warm_sweep_gives_the_cold_postures(sk):
+    """Table height stepped by 1 cm, each point started from the previous prediction (its
+    posture and multiplier shifts): the same optimum as a cold start, to 1e-6 rad."""
+    pred, prev = PosturePredictor(sk), None
+    for h in (0.78, 0.79, 0.80, 0.81, 0.82):
+        task, wp = _table_task(h)
+        warm = pred.solve(task, wp, start=prev)
+        cold = PosturePredictor(sk).solve(task, wp)
+        assert warm.feasible and warm.converged and cold.feasible
+        assert max(warm.target_distance.values()) < 1e-3
+        np.testing.assert_allclose(warm.q, cold.q, atol=1e-6, rtol=0)
+        if prev is not None:  # fresh predictors from the same start: bit-identical
+            a, b = (PosturePredictor(sk).solve(task, wp, start=prev) for _ in range(2))
+            assert np.array_equal(a.q, b.q) and a.iterations == b.iterations
+            np.testing.assert_allclose(a.q, warm.q, atol=1e-12)  # reused OSQP: rounding
+            assert warm.iterations < cold.iterations
+        prev = warm
+
+
+def test_warm_unreachable_points_are_still_infeasible(sk):
+    """Beyond reach the frozen shifts make the result path dependent (warm and cold may
+    differ), but a warm start is still flagged infeasible with its remaining distance."""
+    pred, prev = PosturePredictor(sk), None
+    for x in (1.5, 1.6):
+        task, wp = _table_task(0.8, x)
+        r = pred.solve(task, wp, start=prev)
+        assert not r.feasible and not r.status.startswith("qp_failed")
+        for side in "lr":
+            hand = landmark(sk, pose(sk, r.q), f"grip_{side}")[0]
+            target = np.array([x, 0.15 if side == "l" else -0.15, 0.92])
+            assert r.target_distance[f"grip_{side}"] == pytest.approx(
+                np.linalg.norm(hand - target))
+            assert r.target_distance[f"grip_{side}"] > 0.1
+        _check_standing(sk, r)
+        prev = r
+
+
 # --- property test ----------------------------------------------------------------------
 
 

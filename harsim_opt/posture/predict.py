@@ -55,17 +55,33 @@ Design choices, each forced by a measurement on the lifting and table tasks:
   the shifts of a reachable target 1 µm short).
 
 Iterations stop when the largest step component is below
-:attr:`Settings.step_tolerance` (rad or m) and the shifts have settled, or after
-:attr:`Settings.max_iterations`. The result is a :class:`PosturePrediction`: failures,
-unreachable targets and violated constraints are reported in it, never raised.
+:attr:`Settings.step_tolerance` (1e-6 rad or m) and the shifts have settled (a change
+below 1e-9), or after :attr:`Settings.max_iterations`. The step tolerance was 1e-8: once
+the shifts have settled the remaining steps are below 1e-7, and stopping at 1e-6 saves
+one iteration per warm sweep point and moves the postures by < 1e-7 rad. The result is a
+:class:`PosturePrediction`: failures, unreachable targets and violated constraints are
+reported in it, never raised.
 
-Speed (P50 man, one core, ``harsim-opt bench posture``): a warm sweep point (table height
-moved by 1 cm, started from the previous prediction and its shifts) takes a median of 8
-iterations, ~20 ms: per iteration OSQP ~0.8 ms (update and solve), kinematics ~0.3 ms,
-terms ~0.2 ms, QP assembly ~0.2 ms. The iteration count is set by the multiplier phase:
-each shift update cuts the remaining target error by a factor of ~30-80 (about ``1 + wσ``,
-``σ`` the targets' compliance), and stopping needs a shift change below 1e-9 and a step
-below 1e-8. Cold table tasks take ~16 iterations, ~40 ms; crate lifts 19-29, ~75 ms.
+Warm start. A previous :class:`PosturePrediction` as ``start`` passes on its posture and
+its multiplier shifts (:attr:`PosturePrediction.multipliers`, plain data: the predictor
+keeps no state between predictions but its OSQP objects, which are reset). For a
+reachable task the warm prediction converges to the cold one's optimum (measured on the
+table sweep: within 5e-7 rad). For an unreachable task the shifts freeze where an update
+stops cutting the errors, which depends on the path: a warm and a cold prediction may
+settle at different compromises (measured: up to 1.6 rad apart for hands 1.6 m ahead),
+both reported infeasible with their distances. Also tried, and left out: carrying the
+Levenberg-Marquardt ``λ`` over (the first step, undamped, overshoots along the flat
+directions: 9 iterations instead of 7) and warm-starting OSQP from the previous
+prediction's last QP (its first QP still needs ~175 ADMM iterations, no gain).
+
+Speed (P50 man, one core, ``harsim-opt bench posture``, a noisy 2-core machine): a warm
+sweep point (table height moved by 1 cm) takes a median of 7 iterations, ~18-22 ms: per
+iteration OSQP ~0.8 ms (update and solve), kinematics ~0.3 ms, terms ~0.2 ms, QP assembly
+~0.2 ms. The iteration count is set by the multiplier phase: two or three steps to follow
+the moved target under the old shifts, then one iteration per shift update, each cutting
+the remaining target error by a factor of ~5-100 (about ``1 + wσ``, ``σ`` the targets'
+compliance), from ~1e-4 m to below 1e-9 m. Cold table tasks take ~16 iterations,
+~40 ms; crate lifts 18-28, ~60-80 ms.
 
 Determinism. Every prediction resets the OSQP state it uses (warm start, rho) and the
 adaptive-rho interval is fixed, so the same task, workplace and start give bit-identical
@@ -154,7 +170,7 @@ class Settings:
 
     # stopping and acceptance
     max_iterations: int = 100
-    step_tolerance: float = 1e-8  # rad (m for base translations): stop criterion
+    step_tolerance: float = 1e-6  # rad (m for base translations): stop criterion
     target_tolerance: float = 1e-3  # m: a target closer than this is reached
     angle_tolerance: float = np.radians(1.0)  # rad: an orientation target is reached
     rest_tolerance: float = 1e-3  # m: a rest (and the feet) is met
