@@ -75,13 +75,13 @@ directions: 9 iterations instead of 7) and warm-starting OSQP from the previous
 prediction's last QP (its first QP still needs ~175 ADMM iterations, no gain).
 
 Speed (P50 man, one core, ``harsim-opt bench posture``, a noisy 2-core machine): a warm
-sweep point (table height moved by 1 cm) takes a median of 7 iterations, ~18-22 ms: per
-iteration OSQP ~0.8 ms (update and solve), kinematics ~0.3 ms, terms ~0.2 ms, QP assembly
-~0.2 ms. The iteration count is set by the multiplier phase: two or three steps to follow
-the moved target under the old shifts, then one iteration per shift update, each cutting
-the remaining target error by a factor of ~5-100 (about ``1 + wσ``, ``σ`` the targets'
-compliance), from ~1e-4 m to below 1e-9 m. Cold table tasks take ~16 iterations,
-~40 ms; crate lifts 18-28, ~60-80 ms.
+sweep point (table height moved by 1 cm) takes a median of 7 iterations, ~20 ms (18-27
+ms across runs): per iteration OSQP ~0.8 ms (update and solve), kinematics ~0.3 ms,
+terms ~0.2 ms, QP assembly ~0.2 ms. The iteration count is set by the multiplier phase:
+two or three steps to follow the moved target under the old shifts, then one iteration
+per shift update, each cutting the remaining target error by a factor of ~5-100 (about
+``1 + wσ``, ``σ`` the targets' compliance), from ~1e-4 m to below 1e-9 m. Cold table
+tasks take ~16 iterations, ~40 ms; crate lifts 18-28, ~60-80 ms.
 
 Determinism. Every prediction resets the OSQP state it uses (warm start, rho) and the
 adaptive-rho interval is fixed, so the same task, workplace and start give bit-identical
