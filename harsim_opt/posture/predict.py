@@ -12,7 +12,9 @@ mapped by ``S``) and solves one QP (:mod:`.qp`) for the step ``dz``:
 * bounds: ranges of motion mapped to ``z`` (:mod:`.reduced`), strategy bounds, and a
   largest step (a safety net, normally inactive);
 * equalities: the feet placed flat on the floor (standing; :data:`FOOT_POINTS`);
-* inequalities: balance (the horizontal projection of the centre of mass of body and
+* inequalities: the hamstrings' knee-dependent hip flexion limit per leg,
+  ``A S dz <= b - A q`` (:func:`harsim_opt.body.coupled_limits`, exact: linear in ``q``);
+  balance (the horizontal projection of the centre of mass of body and
   held object inside the support polygon — the convex hull of heel and toe points and of
   points resting on bearing surfaces — shrunk by a margin); optional rests above their
   surface's plane; non-penetration of hand, forearm, thigh, knee (and, for held objects,
@@ -53,17 +55,33 @@ Design choices, each forced by a measurement on the lifting and table tasks:
   the shifts of a reachable target 1 µm short).
 
 Iterations stop when the largest step component is below
-:attr:`Settings.step_tolerance` (rad or m) and the shifts have settled, or after
-:attr:`Settings.max_iterations`. The result is a :class:`PosturePrediction`: failures,
-unreachable targets and violated constraints are reported in it, never raised.
+:attr:`Settings.step_tolerance` (1e-6 rad or m) and the shifts have settled (a change
+below 1e-9), or after :attr:`Settings.max_iterations`. The step tolerance was 1e-8: once
+the shifts have settled the remaining steps are below 1e-7, and stopping at 1e-6 saves
+one iteration per warm sweep point and moves the postures by < 1e-7 rad. The result is a
+:class:`PosturePrediction`: failures, unreachable targets and violated constraints are
+reported in it, never raised.
 
-Speed (P50 man, one core, ``harsim-opt bench posture``): a warm sweep point (table height
-moved by 1 cm, started from the previous prediction and its shifts) takes a median of 8
-iterations, ~20 ms: per iteration OSQP ~0.8 ms (update and solve), kinematics ~0.3 ms,
+Warm start. A previous :class:`PosturePrediction` as ``start`` passes on its posture and
+its multiplier shifts (:attr:`PosturePrediction.multipliers`, plain data: the predictor
+keeps no state between predictions but its OSQP objects, which are reset). For a
+reachable task the warm prediction converges to the cold one's optimum (measured on the
+table sweep: within 5e-7 rad). For an unreachable task the shifts freeze where an update
+stops cutting the errors, which depends on the path: a warm and a cold prediction may
+settle at different compromises (measured: up to 1.6 rad apart for hands 1.6 m ahead),
+both reported infeasible with their distances. Also tried, and left out: carrying the
+Levenberg-Marquardt ``λ`` over (the first step, undamped, overshoots along the flat
+directions: 9 iterations instead of 7) and warm-starting OSQP from the previous
+prediction's last QP (its first QP still needs ~175 ADMM iterations, no gain).
+
+Speed (P50 man, one core, ``harsim-opt bench posture``, a noisy 2-core machine): a warm
+sweep point (table height moved by 1 cm) takes a median of 7 iterations, ~20 ms (18-27
+ms across runs): per iteration OSQP ~0.8 ms (update and solve), kinematics ~0.3 ms,
 terms ~0.2 ms, QP assembly ~0.2 ms. The iteration count is set by the multiplier phase:
-each shift update cuts the remaining target error by a factor of ~30-80 (about ``1 + wσ``,
-``σ`` the targets' compliance), and stopping needs a shift change below 1e-9 and a step
-below 1e-8. Cold table tasks take ~16 iterations, ~40 ms; crate lifts 19-29, ~75 ms.
+two or three steps to follow the moved target under the old shifts, then one iteration
+per shift update, each cutting the remaining target error by a factor of ~5-100 (about
+``1 + wσ``, ``σ`` the targets' compliance), from ~1e-4 m to below 1e-9 m. Cold table
+tasks take ~16 iterations, ~40 ms; crate lifts 18-28, ~60-80 ms.
 
 Determinism. Every prediction resets the OSQP state it uses (warm start, rho) and the
 adaptive-rho interval is fixed, so the same task, workplace and start give bit-identical
@@ -85,7 +103,7 @@ import numpy as np
 import scipy.linalg
 from scipy.spatial.transform import Rotation
 
-from ..body import Skeleton, check_rom, landmark, pose
+from ..body import Skeleton, check_rom, coupled_limits, landmark, pose
 from ..body.kinematics import segment_index
 from ..constants import GRAVITY
 from ..environment import Workplace
@@ -130,7 +148,7 @@ DEFAULT_WEIGHTS: dict[str, float] = {
 #: about 13 cm, capped at half the pan depth).
 ISCHIA_FROM_BACKREST = 0.13
 
-SLACK_GROUPS = ("feet", "balance", "rest", "penetration")
+SLACK_GROUPS = ("feet", "balance", "rest", "penetration", "hamstrings")
 #: Foot points held by equalities (standing): the heel (x, y and height), the ball (the
 #: MTP joint: lateral position and height) and the toe tip (height), at their places in the
 #: neutral stance moved to the foot placement; with the foot's roll (the z component of its
@@ -152,7 +170,7 @@ class Settings:
 
     # stopping and acceptance
     max_iterations: int = 100
-    step_tolerance: float = 1e-8  # rad (m for base translations): stop criterion
+    step_tolerance: float = 1e-6  # rad (m for base translations): stop criterion
     target_tolerance: float = 1e-3  # m: a target closer than this is reached
     angle_tolerance: float = np.radians(1.0)  # rad: an orientation target is reached
     rest_tolerance: float = 1e-3  # m: a rest (and the feet) is met
@@ -218,7 +236,7 @@ class PosturePrediction:
         Every target reached (``Settings.target_tolerance``, ``angle_tolerance``), every
         required rest met and no optional rest sunk in (``rest_tolerance``), the feet on
         their places, the centre of mass inside the shrunk support polygon, no penetration
-        (``constraint_tolerance``), and no QP failed.
+        and the hamstrings' limits kept (``constraint_tolerance``), and no QP failed.
     converged : bool
         The step fell below ``Settings.step_tolerance`` with settled shifts.
     status : str
@@ -236,7 +254,8 @@ class PosturePrediction:
         optional rest: the signed gap to the surface's plane (+ lifted off, - sunk in), m.
     active : tuple of str
         Limits active at the result: DOF or zone bounds (``L1/L2_flexion upper``),
-        strategy bounds, ``balance``, ``penetration <point> in <obstacle>``.
+        strategy bounds, ``hamstrings_l``/``_r`` (the knee-dependent hip flexion limit),
+        ``balance``, ``penetration <point> in <obstacle>``.
     balance_margin : float
         Distance of the (combined) centre of mass inside the unshrunk support polygon, m
         (negative outside; nan when there is no polygon).
@@ -574,6 +593,10 @@ class _Problem:
                 if lower[j] > upper[j]:
                     lower[j] = upper[j]
         self.lower, self.upper = lower, upper
+        # limits joining two DOFs, A q <= b, as rows of z (one per leg: the hamstrings)
+        A, self.coupled_b, rows = coupled_limits()
+        self.coupled_A, self.coupled_G = A, A @ rmap.S
+        self.coupled_labels = tuple(f"hamstrings_{dof.rsplit('_', 1)[1]}" for *_, dof in rows)
         self.largest = np.where(rmap.translation, settings.max_translation_step,
                                 settings.max_rotation_step)
         self._place()
@@ -894,6 +917,10 @@ class _Problem:
                 "optional rests", G, lower, np.full(len(rows), np.inf), self.dep[rows],
                 SLACK_GROUPS.index("rest"),
                 tuple(f"rest {res.rests[j].label}" for j in self.i_optional)))
+        G = self.coupled_G
+        blocks.append(ConstraintBlock("hamstrings", G, np.full(len(G), -np.inf),
+                                      self.coupled_b - self.coupled_A @ st.q, G != 0,
+                                      SLACK_GROUPS.index("hamstrings"), self.coupled_labels))
         if self.pen:
             G = np.zeros((len(self.pen), n))
             lower = np.zeros(len(self.pen))
@@ -984,6 +1011,9 @@ class _Problem:
                 active.append(f"{self.lower_source[j]} lower")
             if np.isfinite(self.upper[j]) and self.upper[j] - z[j] <= tol:
                 active.append(f"{self.upper_source[j]} upper")
+        gap = self.coupled_b - self.coupled_A @ st.q
+        active += [lab for lab, g in zip(self.coupled_labels, gap, strict=True) if g <= tol]
+        ok &= bool(np.all(gap >= -tol))
         poly = self.polygon(st)
         margin = np.nan
         if self.poly_capacity:
