@@ -72,3 +72,19 @@ class RangeOfMotionWarning:
 
         return (f"{self.joint} {self.axis} = {math.degrees(self.value):.1f} deg is past its "
                 f"limit {math.degrees(self.limit):.1f} deg")
+
+
+@dataclass(frozen=True)
+class PostureWarning:
+    """A load, balance or prediction warning about one posture of a batch."""
+
+    message: str
+    posture: int = 0
+
+    def __str__(self) -> str:
+        return f"posture {self.posture}: {self.message}"
+
+
+def warnings_of(warnings, posture: int) -> list:
+    """The warnings that concern ``posture``: those of that posture and those of none."""
+    return [w for w in warnings if getattr(w, "posture", None) in (None, posture)]

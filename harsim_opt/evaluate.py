@@ -25,13 +25,15 @@ the spine: everything above the level) on the part before it, i.e. the resultant
 loads on the distal part, moments about the joint centre; ``axial_N`` is reported as
 compression positive (minus its x component), like the seed paper's Table 3.
 ``moment_y_Nm`` about a spinal level is then positive for a flexion moment (loads in
-front), ``moment_z_Nm`` for a moment bending the upper body to the right.
+front), ``moment_z_Nm`` for a moment bending the upper body to the left (loads on the
+left: z is posterior), ``torsion_Nm`` for one twisting it to the left (counter-clockwise
+seen from above, as a forward push on the right hand does).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
@@ -40,7 +42,7 @@ from .anthropometry import Subject, vertebra_sections
 from .body import Skeleton, build_skeleton, check_rom, landmark, pose, spine_geometry
 from .body.kinematics import segment_index
 from .constants import DYNAMIC_FACTOR
-from .errors import NumericalError, StructureError
+from .errors import NumericalError, PostureWarning, StructureError, warnings_of
 from .fem import ChainModel, Clamp, Contact, Rigid, Spring, element_axes, relax_modulus, solve_chain
 from .loads.applied import Wrenches, external, gravity, support_points
 from .loads.model import PointLoad, Support, floor_clamp
@@ -175,13 +177,9 @@ class Evaluation:
                           "moment_Nm": s.moment[posture].tolist(),
                           "point_m": s.point[posture].tolist(),
                           "active": bool(s.active[posture])} for s in self.supports],
-            "warnings": [str(w) for w in self.warnings if _posture_of(w) in (None, posture)],
+            "warnings": [str(w) for w in warnings_of(self.warnings, posture)],
             **({"prediction": self.prediction} if self.prediction is not None else {}),
         }
-
-
-def _posture_of(warning) -> int | None:
-    return getattr(warning, "posture", None)
 
 
 def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
@@ -193,7 +191,7 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     ``loads`` and ``supports`` act on segments (see :mod:`harsim_opt.loads.model`);
     ``feet_on_floor`` adds a rigid floor support under each foot. ``modulus`` (Pa) fixes
     the spine's Young's modulus instead of relaxing it. ``strict`` turns range-of-motion
-    warnings into errors; ``dynamic`` multiplies every load and pressure by 1.2.
+    warnings into errors; ``dynamic`` multiplies every load, reaction and pressure by 1.2.
     """
     sk = subject if isinstance(subject, Skeleton) else build_skeleton(subject)
     p = pose(sk, q)
@@ -230,13 +228,14 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     compression = joint_loads[:, :len(LEVELS), 0]
     bending = np.linalg.norm(joint_loads[:, :len(LEVELS), 4:6], axis=-1)
     areas = disc_areas(vertebra_sections(sk.subject).A)
-    idp = intradiscal_pressure(compression, bending, model=pressure_model, areas=areas)
-    if dynamic:
+    idp = intradiscal_pressure(compression, bending, model=pressure_model, areas=areas,
+                               dynamic=dynamic)
+    warnings += _balance_warnings(sk, p, results)
+    if dynamic:  # every load of the motion, reactions included, 1.2 times the static one
         joint_loads = joint_loads * DYNAMIC_FACTOR
         compression, bending = compression * DYNAMIC_FACTOR, bending * DYNAMIC_FACTOR
-        idp = intradiscal_pressure(compression / DYNAMIC_FACTOR, bending / DYNAMIC_FACTOR,
-                                   model=pressure_model, areas=areas, dynamic=True)
-    warnings += _balance_warnings(sk, p, results)
+        results = [replace(r, force=r.force * DYNAMIC_FACTOR, moment=r.moment * DYNAMIC_FACTOR)
+                   for r in results]
     for name, arr in (("joint loads", joint_loads), ("IDP", idp)):
         if not np.all(np.isfinite(arr)):
             raise NumericalError(f"{name} contain non-finite values")
@@ -289,9 +288,9 @@ def _solve_spine(sk, p, nodes, axes, applied: Wrenches, supports, modulus):
         if not unsettled.any():
             break
         toward = new
-    notes = [f"posture {n}: the arms' supports keep flipping their net force on the trunk, "
-             "so the arm-load group (T1-T3 or C3-C7) did not settle; the last solve is kept"
-             for n in np.flatnonzero(unsettled)]
+    notes = [PostureWarning("the arms' supports keep flipping their net force on the trunk, "
+                            "so the arm-load group (T1-T3 or C3-C7) did not settle; the last "
+                            "solve is kept", int(n)) for n in np.flatnonzero(unsettled)]
     clamp = relax.solution.support_reactions[0].values  # wrench of the clamp on node 0
     return relax.solution, relax, tuple(results), -clamp, notes
 
@@ -434,10 +433,11 @@ def _balance_warnings(sk, p, results) -> list[str]:
         across = rel[:, 0] * u[:, 1] - rel[:, 1] * u[:, 0]
         for n in range(p.n):
             if fz[n] < 0.0:
-                out.append(f"posture {n}: {r.label} pulls the foot down ({fz[n]:.0f} N): "
-                           "the posture is not balanced")
+                out.append(PostureWarning(f"{r.label} pulls the foot down ({fz[n]:.0f} N): "
+                                          "the posture is not balanced", n))
             elif along[n] < 0 or along[n] > length[n] or abs(across[n]) > breadth / 2:
-                out.append(f"posture {n}: {r.label}: centre of pressure outside the sole "
-                           f"({100 * along[n]:.0f} cm from the heel along the foot, "
-                           f"{100 * across[n]:.0f} cm across): the posture is not balanced")
+                out.append(PostureWarning(
+                    f"{r.label}: centre of pressure outside the sole ({100 * along[n]:.0f} cm "
+                    f"from the heel along the foot, {100 * across[n]:.0f} cm across): the "
+                    "posture is not balanced", n))
     return out

@@ -52,7 +52,7 @@ from .anthropometry import Subject
 from .body import Skeleton, build_skeleton, ground, set_arm_elevation, set_joints, set_spine_zones
 from .body.skeleton import DOF_INDEX, LEVELS
 from .constants import GRAVITY
-from .errors import InputError
+from .errors import InputError, PostureWarning
 from .loads.model import PointLoad, Support
 from .pressure import MODELS
 
@@ -156,8 +156,16 @@ class _Reader:
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file."""
     path = Path(path)
-    text = path.read_text(encoding="utf-8")
-    return parse_scenario(text, str(path))
+    return parse_scenario(read_text(path), str(path))
+
+
+def read_text(path: Path) -> str:
+    """A study or scenario file's text; one that is not UTF-8 is an InputError."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError("file", str(path), f"must be UTF-8 text (byte {exc.start} is not)"
+                         ) from None
 
 
 def read_toml(text: str, source: str) -> dict:
@@ -212,7 +220,7 @@ def scenario_from_dict(data: dict, r: _Reader | None = None) -> Scenario:
             raise InputError(exc.field, exc.value, exc.allowed, source=r.source,
                              line=r.line(exc.field)) from None
     return Scenario(str(title), subject, posture, loads, supports, options, task, workplace,
-                    data.get("validation"))
+                    r.table(data, "validation") or None)
 
 
 def _list(r: _Reader, data: dict, key: str) -> list:
@@ -396,9 +404,10 @@ def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
                 "balance_margin": float(pred.balance_margin), "active": list(pred.active)}
         if not pred.feasible:
             far = {k: round(v, 3) for k, v in pred.target_distance.items() if v > 1e-3}
-            notes.append(f"posture 0: the task is not fully feasible ({pred.status}; "
-                         f"remaining target distance m: {far or 'none'}; balance margin "
-                         f"{pred.balance_margin:.3f} m; active: {', '.join(pred.active)})")
+            notes.append(PostureWarning(
+                f"the task is not fully feasible ({pred.status}; remaining target distance "
+                f"m: {far or 'none'}; balance margin {pred.balance_margin:.3f} m; active: "
+                f"{', '.join(pred.active)})"))
     else:
         q = scenario_posture(sk, scenario.posture)
     ev = evaluate(sk, q, loads, supports, feet_on_floor=feet,

@@ -38,8 +38,12 @@ def _radians(table: dict) -> dict:
     out = {}
     for k, v in table.items():
         if isinstance(k, str) and k.endswith("_deg"):
-            out[k[:-4]] = (np.radians(v) if not isinstance(v, list)
-                           else [float(np.radians(x)) for x in v])
+            values = v if isinstance(v, list) else [v]
+            if not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                       for x in values):
+                raise InputError(k, v, "must be a number of degrees (or a list of them)")
+            out[k[:-4]] = ([float(np.radians(x)) for x in v] if isinstance(v, list)
+                           else float(np.radians(v)))
         else:
             out[k] = v
     return out

@@ -83,6 +83,11 @@ def test_evaluate_text(capsys):
     ("[subject\nsex = 'male'\n", ["TOML", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[options]\n"
      "pressure_model = 'guess'\n", ["options.pressure_model", "harsim"]),
+    ("validation = 3\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
+     ["validation = 3", "must be a table", "line 1"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.chair]\n"
+     "kind = 'seat'\nbackrest_angle_deg = 'x'\n[task]\nstance = 'sitting'\n",
+     ["backrest_angle_deg", "'x'", "number of degrees", "line 7"]),
 ])
 def test_evaluate_bad_scenarios_exit_2(capsys, tmp_path, text, needles):
     path = tmp_path / "bad.toml"
@@ -93,6 +98,21 @@ def test_evaluate_bad_scenarios_exit_2(capsys, tmp_path, text, needles):
     assert str(path) in err
     for needle in needles:
         assert needle in err, (needle, err)
+
+
+def test_evaluate_file_that_is_not_utf8(capsys, tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes("title = 'Sitzh\u00f6he'\n".encode("latin-1"))
+    code, _, err = run(capsys, "evaluate", str(path))
+    assert code == 2 and "latin1.toml" in err and "UTF-8" in err and "Traceback" not in err
+
+
+def test_report_into_an_unwritable_place_exits_2(capsys, tmp_path):
+    scenario = ROOT / "studies" / "scenarios" / "wilke_case2_crate_60cm.toml"
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    code, _, err = run(capsys, "evaluate", str(scenario), "--report", str(blocker / "x.html"))
+    assert code == 2 and "error" in err and "Traceback" not in err
 
 
 def test_evaluate_missing_file(capsys, tmp_path):

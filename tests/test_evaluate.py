@@ -151,6 +151,8 @@ def test_dynamic_factor_scales_loads_and_pressure():
     a = evaluate(SK, q)
     b = evaluate(SK, q, dynamic=True)
     assert np.allclose(b.loads, 1.2 * a.loads) and np.allclose(b.idp, 1.2 * a.idp)
+    for ra, rb in zip(a.supports, b.supports, strict=True):  # reactions balance the loads
+        assert np.allclose(rb.force, 1.2 * ra.force) and np.allclose(rb.moment, 1.2 * ra.moment)
 
 
 def test_bad_input():
@@ -158,6 +160,9 @@ def test_bad_input():
         PointLoad("wing", [0, 0, -1.0])
     with pytest.raises(InputError, match="support.kind"):
         Support("T8", "glue", [[1, 0, 0]])
+    for segment in ("hand_l", "T8"):  # wherever it acts, a direction twice is refused
+        with pytest.raises(InputError, match="linearly independent"):
+            Support(segment, "rigid", [[1, 0, 0], [2, 0, 0]])
     with pytest.raises(InputError, match="force"):
         PointLoad("head", [0, np.nan, 0])
     with pytest.raises(StructureError, match="not supported"):
@@ -203,3 +208,24 @@ def test_limb_joint_loads_equal_the_frame_method():
         ours = ev.loads[:, first + k]
         assert np.allclose(np.linalg.norm(ours[:, :3], axis=-1), force, rtol=1e-9)
         assert np.allclose(np.linalg.norm(ours[:, 3:], axis=-1), moment, rtol=1e-9)
+
+
+@pytest.mark.parametrize("side, force, component, sign", [
+    ("l", [0, 0, -200.0], "moment_z_Nm", +1),  # a weight on the left bends to the left
+    ("r", [0, 0, -200.0], "moment_z_Nm", -1),
+    ("r", [100.0, 0, 0], "torsion_Nm", +1),    # a forward push on the right twists left
+    ("l", [100.0, 0, 0], "torsion_Nm", -1),
+])
+def test_meaning_of_the_lateral_and_torsion_signs(side, force, component, sign):
+    ev = evaluate(SK, SK.neutral["standing"], [PointLoad(f"hand_{side}", force, f"grip_{side}")])
+    value = ev.loads[0, LEVELS.index("L4/L5"), COMPONENTS.index(component)]
+    assert sign * value > 10.0  # N·m: clearly of that sign
+
+
+def test_each_posture_reports_only_its_own_warnings():
+    q = np.stack([SK.neutral["standing"]] * 2)
+    q[1, DOF_INDEX["base_pitch"]] += np.radians(25)  # lean the whole body forward
+    ev = evaluate(SK, q)
+    assert not ev.to_dict(0)["warnings"]
+    own = ev.to_dict(1)["warnings"]
+    assert own and all(w.startswith("posture 1:") for w in own)

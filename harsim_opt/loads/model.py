@@ -19,6 +19,10 @@ from ..errors import InputError
 from ..names import SEGMENTS
 
 SUPPORT_KINDS = ("rigid", "elastic", "contact")
+#: Smallest singular value of a support's unit directions (or moment axes) for them to
+#: count as independent: below it two rows hold the same motion and their split is
+#: undetermined.
+_INDEPENDENT = 1e-6
 
 
 def _vector(value, name: str) -> np.ndarray:
@@ -90,6 +94,11 @@ class Support:
         d = d / np.linalg.norm(d, axis=-1, keepdims=True)
         if m.size:
             m = m / np.linalg.norm(m, axis=-1, keepdims=True)
+        for name, rows in (("directions", d), ("moments", m)):
+            if len(rows) > 1 and np.linalg.svd(rows, compute_uv=False)[-1] < _INDEPENDENT:
+                raise InputError(f"support.{name}", rows.tolist(),
+                                 "must be linearly independent (no direction given twice or "
+                                 "as a combination of the others)")
         if self.kind == "contact" and (d.shape[0] != 1 or m.size):
             raise InputError("support.directions", self.directions,
                              "a contact has exactly one direction (its normal) and no moments")

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..body import landmark, pose, spine_geometry
+from ..errors import warnings_of
 from ..names import LEVELS, SEGMENTS, SIDES
 from .page import Heading, Paragraph, Table, build_page
 
@@ -76,8 +77,7 @@ def evaluation_page(evaluation, skeleton, q, *, title: str, subject: str = "",
     peak, level = evaluation.peak_idp()
     summary = [f"{subject}: peak IDP {peak[posture] / 1e6:.2f} MPa at {level[posture]} "
                f"({evaluation.pressure_model} model)."]
-    summary += [str(w) for w in evaluation.warnings
-                if getattr(w, "posture", posture) == posture][:10]
+    summary += [str(w) for w in warnings_of(evaluation.warnings, posture)][:10]
     items = [mannequin_figure(skeleton, q, evaluation, posture), idp, loads,
              Heading("Every joint"),
              Table(df.drop(columns=["spinal"]), caption="Forces N, moments N·m, IDP MPa; "

@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from ..errors import HarsimError, RangeOfMotionWarning
+from ..errors import HarsimError, RangeOfMotionWarning, warnings_of
 from ..names import ARM_JOINTS, JOINTS, LEG_JOINTS, LEVELS
 from .results import case_id, constraint_column
 
@@ -51,18 +51,6 @@ def _joint_indices(joint: str) -> list[int]:
     if joint in ARM_JOINTS or joint in LEG_JOINTS:
         return [JOINTS.index(f"{joint}_{s}") for s in ("l", "r")]
     raise KeyError(joint)  # validated by the study reader
-
-
-def _posture_of(warning) -> int | None:
-    if isinstance(warning, RangeOfMotionWarning):
-        return warning.posture
-    text = str(warning)
-    if text.startswith("posture ") and ":" in text:
-        try:
-            return int(text[8:text.index(":")])
-        except ValueError:
-            return None
-    return getattr(warning, "posture", None)
 
 
 def _target_miss(ev) -> float:
@@ -222,13 +210,8 @@ def _evaluate_group(study, sk, members, rows, scenario_posture) -> None:
 
     try:
         ev = run(np.stack(qs))
-        per = [[] for _ in ok]
-        for w in ev.warnings:
-            n = _posture_of(w)
-            for k in (range(len(ok)) if n is None else [n]):
-                per[k].append(w)
         for k, i in enumerate(ok):
-            rows[i].update(_outcome(study, ev, k, per[k]))
+            rows[i].update(_outcome(study, ev, k, warnings_of(ev.warnings, k)))
     except POINT_ERRORS as exc:
         if len(ok) == 1:
             rows[ok[0]].update(_failed(_reason(exc)))
