@@ -43,7 +43,17 @@ from .body import Skeleton, build_skeleton, check_rom, landmark, pose, spine_geo
 from .body.kinematics import segment_index
 from .constants import DYNAMIC_FACTOR
 from .errors import NumericalError, PostureWarning, StructureError, warnings_of
-from .fem import ChainModel, Clamp, Contact, Rigid, Spring, element_axes, relax_modulus, solve_chain
+from .fem import (
+    ChainModel,
+    Clamp,
+    Contact,
+    Rigid,
+    Spring,
+    element_axes,
+    point_rows,
+    relax_modulus,
+    solve_chain,
+)
 from .loads.applied import Wrenches, external, gravity, support_points
 from .loads.model import PointLoad, Support, floor_clamp
 from .loads.transfer import (
@@ -51,7 +61,6 @@ from .loads.transfer import (
     ARM_SEGMENT_IDS,
     LOWER_BODY,
     arm_toward_head,
-    coupling_rows,
     nodal_wrenches,
     spine_weights,
 )
@@ -307,7 +316,8 @@ def _fem_supports(supports, seg, points, toward, nodes):
         if SEGMENTS[seg[i]].rsplit("_", 1)[0] in ARM_SEGMENTS:
             used = ARM_NODES  # fixed node list; the weights pick the group per posture
         w = weights[:, i, used]
-        rows = coupling_rows(points[:, i], s.directions, s.moments, w, nodes[:, used])
+        rows = point_rows(points[:, i], nodes[:, used], s.directions, weights=w,
+                          moments=s.moments)
         node = [int(j) for j in used]
         if s.kind == "rigid":
             out.append(Rigid(node, rows))
@@ -357,8 +367,7 @@ def _solve_lower_body(sk, p, applied: Wrenches, supports, sacrum, s1) -> list[Su
     fem = []
     for i, s in enumerate(supports):
         node = _LOWER_NODE_OF[s.segment]
-        rows = coupling_rows(points[:, i], s.directions, s.moments, np.ones((p.n, 1)),
-                             pos[:, [node]])[:, :, 0]
+        rows = point_rows(points[:, i], pos[:, node], s.directions, moments=s.moments)
         kind = {"rigid": Rigid, "elastic": Spring, "contact": Contact}[s.kind]
         kw = ({"stiffness": s.stiffness} if s.kind == "elastic" else
               {"gap": s.gap, "stiffness": s.stiffness} if s.kind == "contact" else {})

@@ -25,7 +25,6 @@ from harsim_opt.anthropometry import (
     percentile_value,
     segment_inertial,
     segment_masses,
-    torsion_constant,
     trunk_slices,
     vertebra_heights_raw,
     vertebra_sections,
@@ -330,12 +329,6 @@ def test_sections_printed_values():
     assert sec.I_sagittal[VERTEBRAE.index("T12")] == 1.11e-06
     a, b = 0.05584, 0.03565
     assert sec.J[0] == pytest.approx(math.pi * a**3 * b**3 / (a**2 + b**2), rel=1e-14)
-
-
-def test_torsion_constant_of_circle_matches_printed_convention():
-    a = 0.03
-    # printed convention: Iy + Iz = pi/4 a b^3 + pi/4 b a^3 = pi a^4 / 2 = J of a circle
-    assert torsion_constant(a, a) == pytest.approx(math.pi * a**4 / 2, rel=1e-14)
 
 
 def test_sections_scaled():

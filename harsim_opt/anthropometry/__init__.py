@@ -10,6 +10,7 @@ from harsim_opt.anthropometry.dimensions import (
     OVERRIDABLE,
     Dimensions,
     dimensions,
+    lumbar_disc_areas,
     stature_fractions,
     vertebra_heights_raw,
 )
@@ -29,7 +30,6 @@ from harsim_opt.anthropometry.rom import (
 from harsim_opt.anthropometry.sections import (
     REFERENCE_STATURE_M,
     Sections,
-    torsion_constant,
     vertebra_sections,
 )
 from harsim_opt.anthropometry.segments import (
@@ -77,8 +77,8 @@ __all__ = [
     "spine_level_limits",
     "spine_zone_limits",
     "stature_fractions",
-    "torsion_constant",
     "trunk_slices",
+    "lumbar_disc_areas",
     "vertebra_heights_raw",
     "vertebra_sections",
 ]

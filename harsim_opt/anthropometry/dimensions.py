@@ -190,6 +190,21 @@ def vertebra_heights_raw() -> np.ndarray:
     return out
 
 
+@functools.cache
+def lumbar_disc_areas() -> np.ndarray:
+    """(5,) lumbar disc cross-sections L5/S1, L4/L5, L3/L4, L2/L3, L1/L2, m².
+
+    The ``disc_cross_sectional_area`` rows of ``spine_geometry.csv`` (U: typical adult
+    values typed from memory, to be replaced by a measured table). Read-only array.
+    """
+    geo = _data.table("spine_geometry")
+    area = geo[geo.parameter == "disc_cross_sectional_area"].set_index("level").value
+    out = np.array([float(area[f"{VERTEBRAE[k]}-{VERTEBRAE[k - 1] if k else 'S1'}"])
+                    for k in range(5)]) * 1e-4
+    out.setflags(write=False)
+    return out
+
+
 def dimensions(subject: Subject) -> Dimensions:
     """The subject's named lengths, m: stature fractions unless overridden.
 

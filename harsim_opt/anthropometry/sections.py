@@ -10,10 +10,9 @@ Mapping to the frame element (local x along the spine, y lateral, z antero-poste
 - sagittal bending (flexion/extension, about the lateral axis) uses the printed
   ``Iz`` (the AP dimension cubed): ``I_sagittal = Iz``;
 - lateral bending (about the AP axis) uses the printed ``Iy``: ``I_lateral = Iy``;
-- torsion uses ``J = pi a^3 b^3 / (a^2 + b^2)`` with ``a = ry``, ``b = rz`` as
-  printed, the Saint-Venant torsion constant of a solid ellipse of semi-axes a, b
-  (Timoshenko & Goodier, *Theory of Elasticity*, sec. on the elliptic bar; Roark's
-  *Formulas for Stress and Strain*, torsion table).
+- torsion uses the Saint-Venant constant of a solid ellipse of semi-axes a, b,
+  ``J = pi a^3 b^3 / (a^2 + b^2)`` (:func:`harsim_opt.fem.ellipse_torsion_constant`,
+  cited there), with ``a = ry``, ``b = rz`` as printed.
 
 Table 1 is internally inconsistent: its areas are ``pi/4 ry rz`` (ry, rz full axes)
 while its second moments use the semi-axis formula on the full axes (16 times the
@@ -32,7 +31,6 @@ of its skeleton).
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -40,6 +38,7 @@ import numpy as np
 
 from harsim_opt.anthropometry import _data
 from harsim_opt.errors import InputError
+from harsim_opt.fem.element import ellipse_torsion_constant
 from harsim_opt.names import VERTEBRAE
 
 if TYPE_CHECKING:
@@ -74,16 +73,6 @@ class Sections:
     J: np.ndarray
     ry: np.ndarray
     rz: np.ndarray
-
-
-def torsion_constant(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Saint-Venant torsion constant of a solid ellipse with semi-axes a, b, m^4.
-
-    ``J = pi a^3 b^3 / (a^2 + b^2)`` (Timoshenko & Goodier; Roark).
-    """
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    return math.pi * a**3 * b**3 / (a**2 + b**2)
 
 
 @functools.cache
@@ -127,4 +116,4 @@ def vertebra_sections(subject: Subject | None = None, scale: bool | None = None)
         s = subject.stature_m / REFERENCE_STATURE_M
     ry, rz = t["ry"] * s, t["rz"] * s
     return Sections(A=t["A"] * s**2, I_sagittal=t["Iz"] * s**4, I_lateral=t["Iy"] * s**4,
-                    J=torsion_constant(t["ry"], t["rz"]) * s**4, ry=ry, rz=rz)
+                    J=ellipse_torsion_constant(t["ry"], t["rz"]) * s**4, ry=ry, rz=rz)

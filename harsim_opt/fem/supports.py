@@ -71,17 +71,19 @@ def dof_rows(*names: str) -> np.ndarray:
     return rows
 
 
-def point_rows(point, node_positions, directions, weights=None) -> np.ndarray:
-    """Rows measuring the displacement of a point along given directions.
+def point_rows(point, node_positions, directions, weights=None, moments=None) -> np.ndarray:
+    """Rows measuring the displacement of a point along given directions (and, with
+    ``moments``, the rotation about given axes).
 
     With one node, the point is rigidly attached to it: its displacement along the unit
     direction ``d`` is ``d·u + ((p - x) × d)·θ`` (``u``, ``θ`` the node's translation and
-    rotation), so the row is ``[d, (p - x) × d]``. With several nodes and weights
-    ``w_a`` (summing to one), the point's motion is the weighted average of the rigid
-    motions it would have on each node (an RBE3-like interpolation element): the row of
-    node ``a`` is ``w_a [d, (p - x_a) × d]``. A row force ``s`` is then a force ``s d``
-    at ``p`` shared among the nodes as ``w_a s d`` plus the torque
-    ``w_a (p - x_a) × s d`` each, which is statically equivalent to it.
+    rotation), so the row is ``[d, (p - x) × d]``; a rotation row about the unit axis
+    ``e`` is ``[0, e]``. With several nodes and weights ``w_a`` (summing to one), the
+    point's motion is the weighted average of the rigid motions it would have on each
+    node (an RBE3-like interpolation element): the row of node ``a`` is
+    ``w_a [d, (p - x_a) × d]`` (``w_a [0, e]``). A row force ``s`` is then a force ``s d``
+    at ``p`` shared among the nodes as ``w_a s d`` plus the torque ``w_a (p - x_a) × s d``
+    each, which is statically equivalent to it.
 
     Parameters
     ----------
@@ -93,44 +95,64 @@ def point_rows(point, node_positions, directions, weights=None) -> np.ndarray:
     directions : array_like
         ``(r, 3)`` or ``(..., r, 3)`` directions (normalised here), dimensionless.
     weights : array_like, optional
-        ``(k,)`` non-negative weights of the nodes, normalised to sum to one; e.g.
-        equal weights share a load on an arm equally among T1, T2 and T3.
+        ``(k,)`` or ``(..., k)`` non-negative weights of the nodes, normalised to sum to
+        one; e.g. equal weights share a load on an arm equally among T1, T2 and T3.
+    moments : array_like, optional
+        ``(q, 3)`` or ``(..., q, 3)`` axes (normalised here) whose rotation rows follow the
+        translation rows.
 
     Returns
     -------
     numpy.ndarray
-        ``(..., r, 6)`` rows for one node, or ``(..., r, k, 6)`` for ``k`` nodes;
-        translation coefficients dimensionless, rotation coefficients in m.
+        ``(..., r + q, 6)`` rows for one node, or ``(..., r + q, k, 6)`` for ``k`` nodes;
+        translation coefficients dimensionless, rotation coefficients in m (translation
+        rows) or dimensionless (rotation rows).
     """
     p = np.asarray(point, dtype=float)
     x = np.asarray(node_positions, dtype=float)
-    d = np.asarray(directions, dtype=float)
-    if p.shape[-1:] != (3,) or x.shape[-1:] != (3,) or d.shape[-1:] != (3,) or d.ndim < 2:
+    d = _unit(directions, "directions")
+    e = _unit(np.zeros((0, 3)) if moments is None else moments, "moments")
+    if p.shape[-1:] != (3,) or x.shape[-1:] != (3,):
         raise InputError("point_rows shapes", (p.shape, x.shape, d.shape),
                          "point (..., 3), node_positions (..., [k,] 3), directions (..., r, 3)")
-    norm = np.linalg.norm(d, axis=-1, keepdims=True)
-    if not np.all(np.isfinite(norm)) or np.any(norm == 0.0):
-        raise InputError("directions", d, "must be finite and non-zero")
-    d = d / norm
     if not (np.all(np.isfinite(p)) and np.all(np.isfinite(x))):
         raise InputError("point_rows positions", (p, x), "must be finite")
 
     if weights is None:
-        arm = p - x                                    # (..., 3)
-        moment = np.cross(arm[..., None, :], d)        # (..., r, 3)
-        trans = np.broadcast_to(d, moment.shape)
-        return np.concatenate([trans, moment], axis=-1)
+        moment = np.cross((p - x)[..., None, :], d)                     # (..., r, 3)
+        trans = np.concatenate([np.broadcast_to(d, moment.shape), moment], axis=-1)
+        rot = np.concatenate([np.zeros(e.shape), e], axis=-1)
+        shape = np.broadcast_shapes(trans.shape[:-2], rot.shape[:-2])
+        return np.concatenate([np.broadcast_to(trans, shape + trans.shape[-2:]),
+                               np.broadcast_to(rot, shape + rot.shape[-2:])], axis=-2)
 
     w = np.asarray(weights, dtype=float)
-    if w.ndim != 1 or x.ndim < 2 or x.shape[-2] != w.shape[0]:
-        raise InputError("weights", w, "must be (k,) with node_positions (..., k, 3)")
-    if not np.all(np.isfinite(w)) or np.any(w < 0.0) or w.sum() <= 0.0:
+    if w.ndim < 1 or x.ndim < 2 or x.shape[-2] != w.shape[-1]:
+        raise InputError("weights", w, "must be (k,) or (..., k) with node_positions (..., k, 3)")
+    total = w.sum(axis=-1, keepdims=True)
+    if not np.all(np.isfinite(w)) or np.any(w < 0.0) or np.any(total <= 0.0):
         raise InputError("weights", w, "must be finite, non-negative and not all zero")
-    w = w / w.sum()
-    arm = p[..., None, :] - x                          # (..., k, 3)
-    moment = np.cross(arm[..., None, :, :], d[..., :, None, :])    # (..., r, k, 3)
-    trans = np.broadcast_to(d[..., :, None, :], moment.shape)
-    return w[:, None] * np.concatenate([trans, moment], axis=-1)
+    w = (w / total)[..., None, :, None]
+    arm = p[..., None, :] - x                                            # (..., k, 3)
+    moment = np.cross(arm[..., None, :, :], d[..., :, None, :])          # (..., r, k, 3)
+    trans = np.concatenate([np.broadcast_to(d[..., :, None, :], moment.shape), moment], -1)
+    axes = np.broadcast_to(e[..., :, None, :], e.shape[:-1] + (x.shape[-2], 3))
+    rot = np.concatenate([np.zeros(axes.shape), axes], axis=-1)
+    shape = np.broadcast_shapes(trans.shape[:-3], rot.shape[:-3])
+    rows = np.concatenate([np.broadcast_to(trans, shape + trans.shape[-3:]),
+                           np.broadcast_to(rot, shape + rot.shape[-3:])], axis=-3)
+    return w * rows
+
+
+def _unit(v, name: str) -> np.ndarray:
+    """``(..., r, 3)`` rows scaled to unit length; zero or non-finite rows are refused."""
+    v = np.asarray(v, dtype=float)
+    if v.shape[-1:] != (3,) or v.ndim < 2:
+        raise InputError(f"point_rows {name} shape", v.shape, "must be (..., r, 3)")
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    if not np.all(np.isfinite(norm)) or np.any(norm == 0.0):
+        raise InputError(name, v, "must be finite and non-zero")
+    return v / norm
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:

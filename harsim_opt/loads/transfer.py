@@ -7,8 +7,9 @@ the last five cervical vertebrae when it points away from it, in equal fractions
 the force plus the torque that reproduces its moment. The direction "toward the head" is
 the superior axis of T1. Pelvis and legs do not load the spine (it is clamped at S1):
 they are carried by the lower-body chain. A support on a segment acts through the same
-equal-weight coupling (its rows interpolate the nodes' rigid motions, RBE3-like), so the
-transfer of loads and of support reactions is the same linear map.
+equal-weight coupling (:func:`harsim_opt.fem.point_rows`: its rows interpolate the nodes'
+rigid motions, RBE3-like), so the transfer of loads and of support reactions is the same
+linear map.
 """
 
 from __future__ import annotations
@@ -68,20 +69,3 @@ def nodal_wrenches(weights: np.ndarray, point: np.ndarray, force: np.ndarray,
     m = np.einsum("nlj,nljk->njk", weights, np.cross(arm, force[:, :, None, :])
                   + moment[:, :, None, :])
     return np.concatenate([f, m], axis=-1)
-
-
-def coupling_rows(point: np.ndarray, directions: np.ndarray, moments: np.ndarray,
-                  weights: np.ndarray, nodes: np.ndarray) -> np.ndarray:
-    """Support rows ``(n, r, k, 6)`` for a point ``(n, 3)`` coupled to ``k`` nodes
-    ``(n, k, 3)`` with weights ``(n, k)``: translation rows ``w [d, (p - x) × d]`` for
-    each world direction ``d`` of ``directions (rd, 3)``, rotation rows ``w [0, e]`` for
-    each axis ``e`` of ``moments (rm, 3)``."""
-    arm = point[:, None, :] - nodes  # (n, k, 3)
-    trans = np.concatenate([np.broadcast_to(directions[None, :, None, :],
-                                            (len(point), len(directions), nodes.shape[1], 3)),
-                            np.cross(arm[:, None], directions[None, :, None, :])], axis=-1)
-    rot = np.concatenate([np.zeros((len(point), len(moments), nodes.shape[1], 3)),
-                          np.broadcast_to(moments[None, :, None, :],
-                                          (len(point), len(moments), nodes.shape[1], 3))],
-                         axis=-1)
-    return np.concatenate([trans, rot], axis=1) * weights[:, None, :, None]

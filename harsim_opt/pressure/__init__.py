@@ -12,11 +12,11 @@ moment ``M`` (N·m, >= 0) and the level index to a pressure in Pa, batched over 
     4.16 cm moment arm; A as a disc area.
 ``physiological``
     IDP = k · (N + |M|/d) / A_disc with each lumbar level's own disc area A_disc and the
-    force-to-pressure factor k = 1.5 (Nachemson's in-vivo calibration range 1.3-1.7, as
-    summarised in reference/validation.md). Lumbar disc areas 14-17 cm² (L1/L2 ... L5/S1,
-    reference/data/spine_geometry.csv, U: typical values); thoracic and cervical levels take
-    the paper's vertebral cross-section of the vertebra above (Table 1), as a stand-in
-    for the missing disc areas.
+    force-to-pressure factor k = 1.5 (Nachemson's in-vivo calibration range 1.3-1.7,
+    as summarised in the project's reference notes). Lumbar disc areas 14-17 cm² (L1/L2
+    ... L5/S1, :func:`harsim_opt.anthropometry.lumbar_disc_areas`, U: typical values);
+    thoracic and cervical levels take the paper's vertebral cross-section of the vertebra
+    above (Table 1), as a stand-in for the missing disc areas.
 
 Pressures are never negative: a level in net tension has zero IDP.
 """
@@ -27,6 +27,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..anthropometry import lumbar_disc_areas
 from ..constants import DYNAMIC_FACTOR
 from ..errors import InputError
 
@@ -38,9 +39,6 @@ HARSIM_AREA = 1725e-6
 #: Force-to-pressure factor of the ``physiological`` model (Nachemson, k = 1.3-1.7).
 NACHEMSON_K = 1.5
 
-#: Lumbar disc cross-sections L5/S1, L4/L5, L3/L4, L2/L3, L1/L2, m² (typical adult values,
-#: reference/data/spine_geometry.csv rows disc_cross_sectional_area, U).
-LUMBAR_DISC_AREA = np.array([17.0, 17.0, 16.0, 15.0, 14.0]) * 1e-4
 
 
 def disc_compression(compression, moment, arm: float = HARSIM_MOMENT_ARM):
@@ -65,7 +63,7 @@ def disc_areas(vertebra_areas: np.ndarray) -> np.ndarray:
     """Per-level disc areas (25,), m²: lumbar table values, elsewhere the area of the
     vertebra above the level (Table 1); C0/C1 takes C1's."""
     areas = np.append(np.asarray(vertebra_areas, float), vertebra_areas[-1])
-    areas[:5] = LUMBAR_DISC_AREA
+    areas[:5] = lumbar_disc_areas()
     return areas
 
 

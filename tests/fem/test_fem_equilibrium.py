@@ -193,3 +193,21 @@ def test_spring_on_a_shared_point(rng):
     np.testing.assert_allclose(sol.support_reactions[1].values[:, 0], -3e4 * motion,
                                rtol=1e-12)
     check_equilibrium(model, sol)
+
+
+def test_row_forces_of_a_shared_point_are_its_wrench(rng):
+    """Per-posture weights and moment axes: the nodal wrenches of unit row forces sum to
+    a unit force along each direction at the point, and a unit moment about each axis."""
+    n, k = 3, 4
+    p, x = rng.normal(size=(n, 3)), rng.normal(size=(n, k, 3))
+    d, e = rng.normal(size=(2, 3)), rng.normal(size=(1, 3))
+    w = rng.uniform(0.1, 1.0, size=(n, k))
+    rows = point_rows(p, x, d, weights=w, moments=e)               # (n, 3, k, 6)
+    assert rows.shape == (n, 3, k, 6)
+    force = rows[..., :3].sum(axis=2)                              # resultant force
+    moment = (rows[..., 3:] + np.cross(x[:, None], rows[..., :3])).sum(axis=2)  # about 0
+    du, eu = d / np.linalg.norm(d, axis=1)[:, None], e / np.linalg.norm(e)
+    np.testing.assert_allclose(force[:, :2], np.broadcast_to(du, (n, 2, 3)), atol=1e-12)
+    np.testing.assert_allclose(moment[:, :2], np.cross(p[:, None], du), atol=1e-12)
+    np.testing.assert_allclose(force[:, 2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(moment[:, 2], np.broadcast_to(eu[0], (n, 3)), atol=1e-12)
