@@ -41,6 +41,7 @@ and what is allowed.
 
 from __future__ import annotations
 
+import functools
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -54,6 +55,7 @@ from .body.skeleton import DOF_INDEX, LEVELS
 from .constants import GRAVITY
 from .errors import InputError, PostureWarning
 from .loads.model import PointLoad, Support
+from .names import SEGMENTS
 from .pressure import MODELS
 
 _TOP = {"title", "description", "subject", "posture", "load", "support", "options", "task",
@@ -190,6 +192,11 @@ def scenario_from_dict(data: dict, r: _Reader | None = None) -> Scenario:
     r = r or _Reader("<scenario>", "")
     r.keys(data, _TOP, "")
     title = data.get("title", "")
+    if not isinstance(title, str):
+        r.fail("title", title, "must be a text in quotes")
+    if "posture" in data and "task" in data:
+        r.fail("posture", data["posture"], "give either [posture] (explicit angles) or "
+               "[task] (the posture is predicted), not both")
     subject = _subject(r, r.table(data, "subject", required=True))
     posture = r.table(data, "posture")
     r.keys(posture, _POSTURE, "posture")
@@ -290,18 +297,40 @@ def _point(r: _Reader, t: dict, where: str):
     if "point" in t and "point_m" in t:
         r.fail(f"{where}.point", t["point"], "give either point (a landmark) or point_m")
     if "point" in t:
-        if not isinstance(t["point"], str):
-            r.fail(f"{where}.point", t["point"], "must be a landmark name (or use point_m)")
-        return t["point"]
+        name, segment = t["point"], t.get("segment")
+        if not isinstance(name, str):
+            r.fail(f"{where}.point", name, "must be a landmark name (or use point_m)")
+        owner = _landmark_segments().get(name)
+        if owner is None:
+            r.fail(f"{where}.point", name,
+                   f"must be a landmark: {', '.join(sorted(_landmark_segments()))}")
+        if isinstance(segment, str) and segment in SEGMENTS and owner != segment:
+            r.fail(f"{where}.point", name, f"is a landmark of {owner}, not of {segment}")
+        return name
     return r.vector(t, "point_m", where, default=[0.0, 0.0, 0.0])
 
 
-def _wrap(r: _Reader, where: str, make):
-    """Re-raise a loads/supports validation error with the file and the field."""
+@functools.cache
+def _landmark_segments() -> dict[str, str]:
+    """Landmark name -> its segment: the same for every subject (only positions scale)."""
+    sk = build_skeleton(Subject("male", 1.75, 75.0))
+    return {name: SEGMENTS[seg] for name, (seg, _) in sk.landmarks.items()}
+
+
+#: File keys of the load and support fields whose names differ from the model's.
+_FILE_KEYS = {"force": ("force_N", "mass_kg"), "moment": ("moment_Nm", "moments"),
+              "directions": ("direction", "directions"), "stiffness": ("stiffness_N_per_m",),
+              "gap": ("gap_m",)}
+
+
+def _wrap(r: _Reader, t: dict, where: str, make):
+    """Re-raise a loads/supports validation error with the file, the key and its line."""
     try:
         return make()
     except InputError as exc:
-        field_name = f"{where}.{exc.field.split('.', 1)[-1]}"
+        name = exc.field.split(".", 1)[-1]
+        name = next((k for k in _FILE_KEYS.get(name, ()) if k in t), name)
+        field_name = f"{where}.{name}"
         raise InputError(field_name, exc.value, exc.allowed, source=r.source,
                          line=r.line(field_name)) from None
 
@@ -312,7 +341,7 @@ def _load(r: _Reader, t: dict, where: str) -> PointLoad:
     if "mass_kg" in t:
         force = force + np.array([0.0, 0.0, -GRAVITY * r.number(t, "mass_kg", where,
                                                                 positive=True)])
-    return _wrap(r, where, lambda: PointLoad(
+    return _wrap(r, t, where, lambda: PointLoad(
         t.get("segment"), force, _point(r, t, where),
         r.vector(t, "moment_Nm", where, default=[0.0, 0.0, 0.0]), str(t.get("label", ""))))
 
@@ -331,7 +360,7 @@ def _support(r: _Reader, t: dict, where: str) -> Support:
     moments = [r.vector({"m": m}, "m", f"{where}.moments") for m in t.get("moments", [])]
     stiffness = (r.number(t, "stiffness_N_per_m", where, positive=True)
                  if "stiffness_N_per_m" in t else None)
-    return _wrap(r, where, lambda: Support(
+    return _wrap(r, t, where, lambda: Support(
         t.get("segment"), t.get("kind"), np.array(directions), _point(r, t, where),
         np.array(moments).reshape(-1, 3), stiffness,
         r.number(t, "gap_m", where, default=0.0), str(t.get("label", ""))))

@@ -83,6 +83,18 @@ def test_evaluate_text(capsys):
     ("[subject\nsex = 'male'\n", ["TOML", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[options]\n"
      "pressure_model = 'guess'\n", ["options.pressure_model", "harsim"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[load]]\nsegment = 'hand_l'\n"
+     "point = 'grip_r'\n", ["load[0].point", "'grip_r'", "landmark of hand_r", "line 7"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
+     "segment = 'hand_l'\nkind = 'rigid'\ndirection = [0, 0, 0]\n",
+     ["support[0].direction", "zero", "line 8"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
+     "segment = 'hand_l'\nkind = 'rigid'\ndirection = [0, 0, 1]\nstiffness_N_per_m = 1e3\n",
+     ["support[0].stiffness_N_per_m", "rigid support has no stiffness", "line 9"]),
+    ("title = 5\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
+     ["title = 5", "line 1"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[posture]\nbase = 'standing'\n"
+     "[task]\nstance = 'standing'\n", ["posture", "not both"]),
     ("validation = 3\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
      ["validation = 3", "must be a table", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.chair]\n"

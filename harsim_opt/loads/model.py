@@ -87,10 +87,10 @@ class Support:
         d = np.atleast_2d(np.asarray(self.directions, float))
         m = np.asarray(self.moments, float).reshape(-1, 3)
         if d.shape[-1] != 3 or not np.all(np.isfinite(d)):
-            raise InputError("support.directions", self.directions,
+            raise InputError("support.directions", d.tolist(),
                              "must be a list of finite 3-vectors")
         if np.any(np.linalg.norm(d, axis=-1) < 1e-12):
-            raise InputError("support.directions", self.directions, "must not be zero vectors")
+            raise InputError("support.directions", d.tolist(), "must not be zero vectors")
         d = d / np.linalg.norm(d, axis=-1, keepdims=True)
         if m.size:
             m = m / np.linalg.norm(m, axis=-1, keepdims=True)
@@ -110,6 +110,11 @@ class Support:
             raise InputError("support.stiffness", self.stiffness, "must be positive, N/m")
         if not np.isfinite(self.gap) or self.gap < 0:
             raise InputError("support.gap", self.gap, "must be >= 0 m")
+        if self.kind == "rigid" and self.stiffness is not None:
+            raise InputError("support.stiffness", self.stiffness,
+                             "a rigid support has no stiffness (use kind elastic or contact)")
+        if self.kind != "contact" and self.gap:
+            raise InputError("support.gap", self.gap, "only a contact has a gap")
         object.__setattr__(self, "directions", d)
         object.__setattr__(self, "moments", m)
         if not isinstance(self.point, str):
