@@ -41,6 +41,7 @@ and what is allowed.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import re
 import tomllib
@@ -84,6 +85,8 @@ class Scenario:
     task: object | None = None  # harsim_opt.posture.Task
     workplace: object | None = None  # harsim_opt.environment.Workplace
     validation: dict | None = None
+    source: str = ""  # the file, for errors found only when the task is resolved
+    text: str = ""
 
 
 class _Reader:
@@ -184,7 +187,7 @@ def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
     """Parse scenario TOML text; ``source`` names it in error messages."""
     data = read_toml(text, source)
     r = _Reader(source, text)
-    return scenario_from_dict(data, r)
+    return dataclasses.replace(scenario_from_dict(data, r), source=source, text=text)
 
 
 def scenario_from_dict(data: dict, r: _Reader | None = None) -> Scenario:
@@ -407,6 +410,14 @@ def predict_scenario_posture(scenario: Scenario, skeleton: Skeleton, *, predicto
     return predictor.solve(scenario.task, scenario.workplace, start=start)
 
 
+def _line_of(text: str, value) -> int | None:
+    """The first line of ``text`` that holds ``value`` as a quoted string."""
+    for i, ln in enumerate(text.splitlines(), 1):
+        if isinstance(value, str) and (f'"{value}' in ln or f"'{value}" in ln):
+            return i
+    return None
+
+
 def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
                       predictor=None, start=None):
     """Evaluate a scenario; returns ``(Evaluation, q)``.
@@ -415,8 +426,6 @@ def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
     supports and held loads join the scenario's own, and an infeasible prediction (an
     unreachable target, lost balance) is reported among the evaluation's warnings.
     """
-    import dataclasses
-
     from .evaluate import evaluate
 
     sk = skeleton or build_skeleton(scenario.subject)
@@ -424,7 +433,14 @@ def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
     loads, supports = scenario.loads, scenario.supports
     feet, notes, info = opt["feet_on_floor"], [], None
     if scenario.task is not None:
-        pred = predict_scenario_posture(scenario, sk, predictor=predictor, start=start)
+        try:
+            pred = predict_scenario_posture(scenario, sk, predictor=predictor, start=start)
+        except InputError as exc:  # a name the task refers to, resolved only now
+            if exc.source or not scenario.source:
+                raise
+            raise InputError(f"[task] {exc.field}", exc.value, exc.allowed,
+                             source=scenario.source,
+                             line=_line_of(scenario.text, exc.value)) from None
         q = pred.q
         loads, supports = loads + tuple(pred.loads), supports + tuple(pred.supports)
         feet = feet and pred.feet_on_floor

@@ -95,6 +95,12 @@ def test_evaluate_text(capsys):
      ["title = 5", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[posture]\nbase = 'standing'\n"
      "[task]\nstance = 'standing'\n", ["posture", "not both"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'standing'\n"
+     "[[task.rests]]\npart = 'nose'\nsurface = 'floor.top'\n",
+     ["[task] body part", "'nose'", "line 8"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'standing'\n"
+     "[[task.rests]]\npart = 'grip_l'\nsurface = 'table.top'\n",
+     ["[task] workplace item", "'table'", "line 9"]),
     ("validation = 3\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
      ["validation = 3", "must be a table", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.chair]\n"
