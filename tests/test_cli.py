@@ -101,6 +101,9 @@ def test_evaluate_text(capsys):
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'standing'\n"
      "[[task.rests]]\npart = 'grip_l'\nsurface = 'table.top'\n",
      ["[task] workplace item", "'table'", "line 9"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.table]\n"
+     "kind = 'table'\nheight = 'high'\n[task]\nstance = 'standing'\n",
+     ["workplace.table.height", "'high'", "must be a number", "line 7"]),
     ("validation = 3\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
      ["validation = 3", "must be a table", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.chair]\n"
