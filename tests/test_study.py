@@ -6,6 +6,7 @@ line), the value and what is allowed; through the CLI, exit status 2.
 
 from __future__ import annotations
 
+import itertools
 import textwrap
 
 import pytest
@@ -343,3 +344,18 @@ def test_example_studies_parse():
     hs = load_study(root / "handling_strategies.toml")
     assert hs.method.kind == "rank"
     assert set(hs.variable("strategy").values) == {"stoop", "squat", "semi-squat", "supported"}
+
+
+def test_format_docstring_example_parses():
+    """The layout in ``spec``'s docstring (where the README sends users) is a valid study."""
+    from harsim_opt.study import parse_study, spec
+
+    block = spec.__doc__.split("::\n\n", 1)[1]
+    lines = list(itertools.takewhile(lambda s: not s.strip() or s.startswith("    "),
+                                     block.splitlines()))
+    s = parse_study(textwrap.dedent("\n".join(lines)), "harsim_opt/study/spec.py docstring")
+    assert s.names == ("table_height", "parts", "strategy")
+    assert s.template["workplace"]["table"]["height"] == "${table_height}"
+    assert s.objective.percentile == 90 and s.method.kind == "optimize"
+    assert {"female P5", "male P95", "male P50 mass P75", "operator A"} <= {
+        p.label for p in s.population}

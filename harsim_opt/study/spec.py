@@ -12,18 +12,26 @@ Layout (SI units; keys carry their unit where it is not obvious)::
     stature_percentiles = [5, 50, 95]
     mass_percentiles = [50]              # or "same": mass at the stature percentile
     age_groups = ["20+"]                 # NHANES age groups
-    people = ["female P5", "male P95"]   # or named people (instead of, or beside, a grid)
+    people = ["male P50 mass P75"]       # or named people (instead of, or beside, a grid)
     [[population.person]]                # or own measurements
     label = "operator A"
     sex = "male"
     stature_m = 1.80
     mass_kg = 85
 
-    [scenario]                           # a scenario file's layout (harsim_opt.scenario),
-    [scenario.posture]                   # nested under "scenario"; no [scenario.subject]:
-    base = "standing"                    # the population supplies the subjects
+    [scenario]                           # a scenario file's layout (harsim_opt.scenario,
+    [scenario.task]                      # harsim_opt.task_file) nested under "scenario";
+    stance = "standing"                  # no [scenario.subject]: the population supplies
+    [[scenario.task.targets]]            # the subjects
+    landmark = "grip_r"
+    position = [0.35, -0.12, "${table_height} + 0.06"]
     [scenario.workplace.table]
-    height_m = "${table_height}"         # a design variable (see harsim_opt.study.expr)
+    height = "${table_height}"           # a design variable (see harsim_opt.study.expr)
+    position = [0.20, 0.0]
+    [[scenario.load]]
+    segment = "hand_r"
+    point = "grip_r"
+    mass_kg = "2.5 * ${parts}"           # an expression of design variables
 
     [variables.table_height]             # continuous: min, max (unit is a label)
     min = 0.70
@@ -31,7 +39,7 @@ Layout (SI units; keys carry their unit where it is not obvious)::
     unit = "m"
     role = "work_surface_height"         # the report shows the published guidance band
     work = "light"                       # precision | light | heavy
-    [variables.turns]                    # integer
+    [variables.parts]                    # integer
     type = "integer"
     min = 1
     max = 4
@@ -42,8 +50,8 @@ Layout (SI units; keys carry their unit where it is not obvious)::
 
     [objective]                          # peak IDP over the levels (default: all discs)
     levels = ["L4/L5", "L5/S1"]          # aggregated over the population by
-    aggregate = "worst"                  # worst (default) | mean | percentile
-    percentile = 90                      #   (percentile implies aggregate = "percentile")
+    aggregate = "percentile"             # worst (default) | mean | percentile
+    percentile = 90                      #   (only with, and implying, "percentile")
 
     [[constraint]]                       # a design violating one is infeasible
     kind = "max_joint_moment"            # max_joint_moment (joint, max_Nm)
