@@ -19,8 +19,9 @@ import pytest
 from test_study import cli  # noqa: E402  (same folder)
 
 from harsim_opt.study import derive, parse_study, read_table, run_study, sweep_designs
+from harsim_opt.study import results as results_module
 from harsim_opt.study import runner as runner_module
-from harsim_opt.study.results import aggregate, design_table
+from harsim_opt.study.results import aggregate, case_id, design_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -323,6 +324,28 @@ def test_results_written_atomically_and_resume_after_interrupt(tmp_path, monkeyp
     again = run_study(s, executor="local", results_path=stem)  # reuses the finished table
     assert again.info["reused"] == len(fresh.table)
     assert derive(s, read_table(stem.with_name("table_test.parquet"))).best == fresh.best
+
+
+def test_model_version_change_recomputes_earlier_results(tmp_path, capsys, monkeypatch):
+    """Rows of an earlier run are reused (and the run says so) only for the same
+    MODEL_VERSION: bumping it after a model change changes every case id."""
+    s = study_1d("sweep", points=2)
+    person, design = s.population[0], {"table_height": 0.9}
+    before = case_id(s.eval_hash, person.key, design, s.names)
+    path = tmp_path / "t.toml"
+    path.write_text(TABLE_1D + _method("sweep", points=2))
+    argv = ["run", str(path), "--out", str(tmp_path / "t.html"), "--executor", "local"]
+    assert cli(argv) == 0
+    assert "reused" not in capsys.readouterr().err
+    assert cli(argv) == 0
+    assert "reused 4 earlier results; --fresh to recompute" in capsys.readouterr().err
+    monkeypatch.setattr(results_module, "MODEL_VERSION", results_module.MODEL_VERSION + "+1")
+    assert case_id(s.eval_hash, person.key, design, s.names) != before
+    assert cli(argv) == 0
+    assert "reused" not in capsys.readouterr().err
+    assert set(read_table(tmp_path / "t.parquet")["case_id"]) == {
+        case_id(s.eval_hash, p.key, {"table_height": h}, s.names)
+        for p in s.population for h in (0.6, 1.3)}
 
 
 # --------------------------------------------------------------------------- CLI

@@ -83,6 +83,9 @@ def run_and_report(study, args) -> int:
         print(f"harsim-opt run: interrupted; finished chunks are kept in {stem}.parts: run "
               "the same command again to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
+    if result.info["reused"] and not args.quiet:
+        print(f"harsim-opt run: reused {result.info['reused']} earlier results; --fresh to "
+              "recompute", file=sys.stderr)
     write_study_report(result, html)
     result.paths["report"] = html
     if args.json:

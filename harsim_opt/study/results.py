@@ -3,8 +3,8 @@
 Columns of :attr:`StudyResult.table` (one row per person and design point):
 
 ``case_id``
-    16 hex digits hashing the study's evaluation settings, the person's body and the
-    design values: the key by which an interrupted study resumes.
+    16 hex digits hashing :data:`MODEL_VERSION`, the study's evaluation settings, the
+    person's body and the design values: the key by which a study reuses earlier rows.
 ``source``
     Which part of the run asked for the row: ``sweep``, ``rank``, ``optimize``,
     ``optimize: <person>`` (that person's own optimum), ``sensitivity``.
@@ -59,6 +59,11 @@ OUTCOME_COLUMNS = ("objective_MPa", "peak_idp_MPa", "peak_level", "feasible", "f
 LEVEL_COLUMNS = tuple(f"idp_{lv}_MPa" for lv in LEVELS)
 FIXED_COLUMNS = ("case_id", "source") + PERSON_COLUMNS + OUTCOME_COLUMNS + LEVEL_COLUMNS
 
+#: Version of the model's results, part of every case id: bump it with any change to the
+#: physics, data or posture prediction that changes results, so that runs recompute rows
+#: reused by case id from earlier runs instead of mixing old and new results.
+MODEL_VERSION = "1"
+
 _ROM_WARNING = re.compile(r"^(.+?) = \S+ deg is past its limit")
 
 #: Unit suffix of each constraint kind's measured quantity.
@@ -84,8 +89,9 @@ def canonical(value):
 
 
 def case_id(eval_hash: str, person_key: str, design: Mapping, names: Sequence[str]) -> str:
-    """Hashed id of one evaluation (study settings, body, design values)."""
-    payload = json.dumps([eval_hash, person_key, [[n, canonical(design[n])] for n in names]])
+    """Hashed id of one evaluation (model version, study settings, body, design values)."""
+    payload = json.dumps([MODEL_VERSION, eval_hash, person_key,
+                          [[n, canonical(design[n])] for n in names]])
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
 
 

@@ -360,8 +360,8 @@ def run_study(study, *, executor: str = "auto", workers: int | None = None,
     results_path : path, optional
         Without suffix: the table is written to ``<path>.csv`` and ``<path>.parquet``,
         chunks are flushed to ``<path>.parts/`` while running; rows already there (or in
-        ``<path>.parquet`` from an earlier run of the same study) are reused unless
-        ``fresh``.
+        ``<path>.parquet`` from an earlier run of the same study) are reused by case id
+        unless ``fresh`` (``info['reused']`` counts them).
     progress : bool
         Show a progress bar (only on a terminal).
     """
@@ -392,7 +392,7 @@ def run_study(study, *, executor: str = "auto", workers: int | None = None,
     table = to_frame(rows, study)
     table = table.drop_duplicates(subset="case_id", keep="first").reset_index(drop=True)
     info.update(method=m.kind, seed=m.seed, elapsed_s=time.perf_counter() - t0,
-                reused=int(sum(1 for r in rows if r["case_id"] in cache)))
+                reused=int(table["case_id"].isin(list(cache)).sum()))
     result = derive(study, table, info)
     if results_path is not None:
         csv = results_path.with_name(results_path.name + ".csv")
