@@ -128,6 +128,43 @@ def test_optimum_agrees_with_dense_sweep_2d():
     assert algos == ["differential_evolution"]
 
 
+def _two_wells(study, person, designs, *, source, cache=None):
+    """Synthetic rows in place of evaluate_designs: alternative "a" has its minimum
+    (0.1 MPa) at a low table and no lean; "b" its own (0.2 MPa) at a high table and
+    leaning forward, and only a local one (0.5 MPa) where "a" is best."""
+    rows = []
+    for d in designs:
+        u, w = (d["table_height"] - 0.6) / 0.7, (d["lean"] + 10) / 30
+        near_a = (u - 0.2) ** 2 + (w - 0.2) ** 2
+        f = (0.1 + near_a if d["carry"] == "a"
+             else min(0.2 + (u - 0.8) ** 2 + (w - 0.8) ** 2, 0.5 + near_a))
+        rows.append({"case_id": case_id(study.eval_hash, person.key, d, study.names),
+                     "source": source, **d, "person": person.label, "objective_MPa": f,
+                     "failed": False, "feasible": True})
+    return rows
+
+
+def test_polish_starts_from_its_own_alternatives_optimum(monkeypatch):
+    """Each categorical alternative's Nelder-Mead polish refines that alternative's
+    differential-evolution result, not the best design of another alternative."""
+    text = TABLE.replace("[objective]", '[variables.carry]\nvalues = ["a", "b"]\n'
+                         '[variables.carry.when.b.options]\ndynamic = true\n\n[objective]')
+    monkeypatch.setattr(runner_module, "evaluate_designs", _two_wells)
+
+    def best_per_alternative(polish: bool) -> dict:
+        s = parse_study(text + _method("optimize", seed=1, maxiter=3, popsize=5,
+                                       polish=polish), "two_wells.toml")
+        rows, _ = runner_module.run_optimize({"study": s, "persons": s.population[:1],
+                                              "source": "optimize", "cache": {}})
+        return {c: min(r["objective_MPa"] for r in rows if r["carry"] == c) for c in "ab"}
+
+    coarse = best_per_alternative(polish=False)
+    assert coarse["b"] > 0.2 + 1e-3  # the short evolution alone stays short of "b"'s minimum
+    polished = best_per_alternative(polish=True)
+    assert polished["a"] == pytest.approx(0.1, abs=1e-4)
+    assert polished["b"] == pytest.approx(0.2, abs=1e-4)
+
+
 def test_population_objective_is_aggregated_per_design(dense_1d):
     d = dense_1d.designs
     assert len(d) == 71 and d["feasible"].all()

@@ -150,11 +150,15 @@ class _Problem:
         """True if every design so far failed for some person (nothing to search)."""
         return bool(self.memo) and all(v >= PENALTY_FAILED_MPA for v in self.memo.values())
 
-    def best(self) -> tuple[dict | None, float]:
-        if not self.memo:
-            return None, np.inf
-        key = min(self.memo, key=lambda k: (self.memo[k],))
+    def best(self, fixed: Mapping | None = None) -> tuple[dict | None, float]:
+        """The lowest penalised design so far (first on ties) and its value; with
+        ``fixed``, among the designs with those values (one categorical combination)."""
         names = self.study.names
+        want = [(names.index(n), canonical(x)) for n, x in (fixed or {}).items()]
+        keys = [k for k in self.memo if all(k[i] == c for i, c in want)]
+        if not keys:
+            return None, np.inf
+        key = min(keys, key=self.memo.__getitem__)
         for r in self.rows:
             if design_key(r, names) == key:
                 return {n: r[n] for n in names}, self.memo[key]
@@ -211,8 +215,8 @@ def _search(prob: _Problem, study, fixed: dict) -> dict:
         info.update(algorithm=algorithm, message=str(res.message))
         cont = [k for k, v in enumerate(nums) if v.kind == "continuous"]
         if m.polish and cont:
-            best, _ = prob.best()
-            x0 = np.array([best[v.name] for v in nums], float) if best else np.asarray(res.x)
+            best, _ = prob.best(fixed)  # this combination's best, not another's
+            x0 = np.array([best[v.name] for v in nums], float)
             lo = np.array([nums[k].lower for k in cont])
             span = np.array([nums[k].span for k in cont])
 
