@@ -363,6 +363,36 @@ def test_results_written_atomically_and_resume_after_interrupt(tmp_path, monkeyp
     assert derive(s, read_table(stem.with_name("table_test.parquet"))).best == fresh.best
 
 
+def test_interrupted_optimisation_keeps_its_evaluations_and_resumes(tmp_path, monkeypatch):
+    """The population optimisation (one task) flushes each batch it evaluates: after an
+    interruption its rows are on disk, and the rerun reuses them."""
+    from harsim_opt.study.results import ResultStore
+
+    s = study_1d("optimize", seed=3)
+    stem = tmp_path / "opt"
+    real = runner_module.evaluate_designs
+    done: list[list[dict]] = []  # evaluate_designs calls: one per person and batch
+
+    def interrupted(*args, **kw):
+        if len(done) == 2 * 6:  # the pre-scan and five Brent steps, for both people
+            raise KeyboardInterrupt
+        done.append(real(*args, **kw))
+        return done[-1]
+
+    monkeypatch.setattr(runner_module, "evaluate_designs", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_study(s, executor="local", results_path=stem)
+    evaluated = {r["case_id"] for rows in done for r in rows}
+    assert len(evaluated) == 2 * (7 + 5)
+    assert set(ResultStore(tmp_path / "opt.parts").load()) == evaluated
+    monkeypatch.setattr(runner_module, "evaluate_designs", real)
+    resumed = run_study(s, executor="local", results_path=stem)
+    assert resumed.info["reused"] == len(evaluated)
+    fresh = run_study(s, executor="local")
+    pd.testing.assert_frame_equal(resumed.table, fresh.table)
+    assert resumed.best == fresh.best and resumed.per_person == fresh.per_person
+
+
 def test_model_version_change_recomputes_earlier_results(tmp_path, capsys, monkeypatch):
     """Rows of an earlier run are reused (and the run says so) only for the same
     MODEL_VERSION: bumping it after a model change changes every case id."""

@@ -28,9 +28,11 @@ EXECUTORS = ("auto", "local", "process", "dask")
 
 
 class Executor:
-    """Runs ``fn(task)`` for every task; see the module docstring."""
+    """Runs ``fn(task)`` for every task; see the module docstring. ``same_machine``:
+    tasks run on this machine, so they may write result files themselves."""
 
     name = "local"
+    same_machine = True
 
     def map_unordered(self, fn: Callable, tasks: Sequence) -> Iterator[tuple[int, object]]:
         for i, task in enumerate(tasks):
@@ -95,6 +97,7 @@ class DaskExecutor(Executor):
             raise HarsimError("the dask executor needs the 'dask' extra: "
                               "pip install 'harsim-opt[dask]'") from None
         self.address = address
+        self.same_machine = not address
         self._cluster = None
         if address:
             self._client = Client(address)

@@ -112,10 +112,13 @@ def _seed_kw(func, seed: int) -> dict:
 
 
 class _Problem:
-    """Penalised population objective (MPa) of design points, memoised; keeps every row."""
+    """Penalised population objective (MPa) of design points, memoised; keeps every row
+    and, given a :class:`ResultStore`, flushes each batch's new rows to it (so that an
+    interrupted optimisation keeps its evaluations)."""
 
-    def __init__(self, study, persons, cache, source):
-        self.study, self.persons, self.cache, self.source = study, persons, cache, source
+    def __init__(self, study, persons, cache, source, store=None):
+        self.study, self.persons, self.source, self.store = study, persons, source, store
+        self.cache = cache or {}
         self.memo: dict[tuple, float] = {}
         self.rows: list[dict] = []
         self.nfev = 0
@@ -136,6 +139,9 @@ class _Problem:
                 rows = [per[i][j] for i in range(len(self.persons))]
                 self.rows.extend(rows)
                 self.memo[design_key(d, names)] = self._penalised(rows)
+            if self.store is not None:
+                self.store.flush([r for p in per for r in p if r["case_id"] not in self.cache],
+                                 self.study)
         return np.array([self.memo[design_key(d, names)] for d in designs])
 
     def _penalised(self, rows) -> float:
@@ -235,9 +241,11 @@ def _search(prob: _Problem, study, fixed: dict) -> dict:
 
 
 def run_optimize(task: Mapping) -> tuple[list[dict], dict]:
-    """Executor task: optimise ``task['persons']``' objective; returns (rows, info)."""
+    """Executor task: optimise ``task['persons']``' objective; returns (rows, info). New
+    rows are flushed to ``task['store']`` as they are evaluated, if given."""
     study = task["study"]
-    prob = _Problem(study, task["persons"], task.get("cache"), task["source"])
+    prob = _Problem(study, task["persons"], task.get("cache"), task["source"],
+                    task.get("store"))
     nums = [v for v in study.variables if v.kind != "categorical"]
     searches = []
     for fixed in _combos(study.variables):
@@ -307,17 +315,21 @@ def _run_chunks(study, designs, source, cache, ex, store, progress) -> list[dict
 
 def _run_optimize(study, cache, ex, store, progress) -> tuple[list[dict], dict]:
     """The population's optimisation first, then every person's own (in parallel), each
-    reusing the population run's evaluations of that person."""
+    reusing the population run's evaluations of that person. Tasks on this machine flush
+    their rows batch by batch; others' rows are flushed when they return."""
     persons = study.population
-    common = {"study": study, "persons": persons, "source": "optimize", "cache": cache}
+    inside = store if ex.same_machine else None
+    outside = store if inside is None else None
+    common = {"study": study, "persons": persons, "source": "optimize", "cache": cache,
+              "store": inside}
     results: dict[int, tuple] = {}
     bar = _progress(len(persons) + 1 if len(persons) > 1 else 1, progress, study.name,
                     "optimisation")
     try:
         for _, res in ex.map_unordered(run_optimize, [common]):
             results[0] = res
-            if store is not None:
-                store.flush(res[0], study)
+            if outside is not None:
+                outside.flush(res[0], study)
             bar.update(1)
         tasks = []
         if len(persons) > 1:
@@ -325,11 +337,11 @@ def _run_optimize(study, cache, ex, store, progress) -> tuple[list[dict], dict]:
                 own = {k: r for k, r in cache.items() if r.get("person") == p.label}
                 own.update({r["case_id"]: r for r in results[0][0] if r["person"] == p.label})
                 tasks.append({"study": study, "persons": (p,), "source": f"optimize: {p.label}",
-                              "cache": own})
+                              "cache": own, "store": inside})
         for i, res in ex.map_unordered(run_optimize, tasks):
             results[i + 1] = res
-            if store is not None:
-                store.flush(res[0], study)
+            if outside is not None:
+                outside.flush(res[0], study)
             bar.update(1)
     finally:
         bar.close()
