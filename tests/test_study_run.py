@@ -19,8 +19,9 @@ import pytest
 from test_study import cli  # noqa: E402  (same folder)
 
 from harsim_opt.study import derive, parse_study, read_table, run_study, sweep_designs
+from harsim_opt.study import results as results_module
 from harsim_opt.study import runner as runner_module
-from harsim_opt.study.results import aggregate, design_table
+from harsim_opt.study.results import aggregate, case_id, design_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -125,6 +126,43 @@ def test_optimum_agrees_with_dense_sweep_2d():
     assert opt.best["objective_MPa"] <= grid.best["objective_MPa"] + 1e-9
     algos = [s["algorithm"] for s in opt.info["optimisations"][0]["searches"]]
     assert algos == ["differential_evolution"]
+
+
+def _two_wells(study, person, designs, *, source, cache=None):
+    """Synthetic rows in place of evaluate_designs: alternative "a" has its minimum
+    (0.1 MPa) at a low table and no lean; "b" its own (0.2 MPa) at a high table and
+    leaning forward, and only a local one (0.5 MPa) where "a" is best."""
+    rows = []
+    for d in designs:
+        u, w = (d["table_height"] - 0.6) / 0.7, (d["lean"] + 10) / 30
+        near_a = (u - 0.2) ** 2 + (w - 0.2) ** 2
+        f = (0.1 + near_a if d["carry"] == "a"
+             else min(0.2 + (u - 0.8) ** 2 + (w - 0.8) ** 2, 0.5 + near_a))
+        rows.append({"case_id": case_id(study.eval_hash, person.key, d, study.names),
+                     "source": source, **d, "person": person.label, "objective_MPa": f,
+                     "failed": False, "feasible": True})
+    return rows
+
+
+def test_polish_starts_from_its_own_alternatives_optimum(monkeypatch):
+    """Each categorical alternative's Nelder-Mead polish refines that alternative's
+    differential-evolution result, not the best design of another alternative."""
+    text = TABLE.replace("[objective]", '[variables.carry]\nvalues = ["a", "b"]\n'
+                         '[variables.carry.when.b.options]\ndynamic = true\n\n[objective]')
+    monkeypatch.setattr(runner_module, "evaluate_designs", _two_wells)
+
+    def best_per_alternative(polish: bool) -> dict:
+        s = parse_study(text + _method("optimize", seed=1, maxiter=3, popsize=5,
+                                       polish=polish), "two_wells.toml")
+        rows, _ = runner_module.run_optimize({"study": s, "persons": s.population[:1],
+                                              "source": "optimize", "cache": {}})
+        return {c: min(r["objective_MPa"] for r in rows if r["carry"] == c) for c in "ab"}
+
+    coarse = best_per_alternative(polish=False)
+    assert coarse["b"] > 0.2 + 1e-3  # the short evolution alone stays short of "b"'s minimum
+    polished = best_per_alternative(polish=True)
+    assert polished["a"] == pytest.approx(0.1, abs=1e-4)
+    assert polished["b"] == pytest.approx(0.2, abs=1e-4)
 
 
 def test_population_objective_is_aggregated_per_design(dense_1d):
@@ -323,6 +361,58 @@ def test_results_written_atomically_and_resume_after_interrupt(tmp_path, monkeyp
     again = run_study(s, executor="local", results_path=stem)  # reuses the finished table
     assert again.info["reused"] == len(fresh.table)
     assert derive(s, read_table(stem.with_name("table_test.parquet"))).best == fresh.best
+
+
+def test_interrupted_optimisation_keeps_its_evaluations_and_resumes(tmp_path, monkeypatch):
+    """The population optimisation (one task) flushes each batch it evaluates: after an
+    interruption its rows are on disk, and the rerun reuses them."""
+    from harsim_opt.study.results import ResultStore
+
+    s = study_1d("optimize", seed=3)
+    stem = tmp_path / "opt"
+    real = runner_module.evaluate_designs
+    done: list[list[dict]] = []  # evaluate_designs calls: one per person and batch
+
+    def interrupted(*args, **kw):
+        if len(done) == 2 * 6:  # the pre-scan and five Brent steps, for both people
+            raise KeyboardInterrupt
+        done.append(real(*args, **kw))
+        return done[-1]
+
+    monkeypatch.setattr(runner_module, "evaluate_designs", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_study(s, executor="local", results_path=stem)
+    evaluated = {r["case_id"] for rows in done for r in rows}
+    assert len(evaluated) == 2 * (7 + 5)
+    assert set(ResultStore(tmp_path / "opt.parts").load()) == evaluated
+    monkeypatch.setattr(runner_module, "evaluate_designs", real)
+    resumed = run_study(s, executor="local", results_path=stem)
+    assert resumed.info["reused"] == len(evaluated)
+    fresh = run_study(s, executor="local")
+    pd.testing.assert_frame_equal(resumed.table, fresh.table)
+    assert resumed.best == fresh.best and resumed.per_person == fresh.per_person
+
+
+def test_model_version_change_recomputes_earlier_results(tmp_path, capsys, monkeypatch):
+    """Rows of an earlier run are reused (and the run says so) only for the same
+    MODEL_VERSION: bumping it after a model change changes every case id."""
+    s = study_1d("sweep", points=2)
+    person, design = s.population[0], {"table_height": 0.9}
+    before = case_id(s.eval_hash, person.key, design, s.names)
+    path = tmp_path / "t.toml"
+    path.write_text(TABLE_1D + _method("sweep", points=2))
+    argv = ["run", str(path), "--out", str(tmp_path / "t.html"), "--executor", "local"]
+    assert cli(argv) == 0
+    assert "reused" not in capsys.readouterr().err
+    assert cli(argv) == 0
+    assert "reused 4 earlier results; --fresh to recompute" in capsys.readouterr().err
+    monkeypatch.setattr(results_module, "MODEL_VERSION", results_module.MODEL_VERSION + "+1")
+    assert case_id(s.eval_hash, person.key, design, s.names) != before
+    assert cli(argv) == 0
+    assert "reused" not in capsys.readouterr().err
+    assert set(read_table(tmp_path / "t.parquet")["case_id"]) == {
+        case_id(s.eval_hash, p.key, {"table_height": h}, s.names)
+        for p in s.population for h in (0.6, 1.3)}
 
 
 # --------------------------------------------------------------------------- CLI
