@@ -271,7 +271,7 @@ def test_warm_start_along_a_sweep(sk):
     assert warm.feasible and cold.feasible
     assert warm.iterations < cold.iterations
     np.testing.assert_allclose(warm.q, cold.q, atol=1e-5)
-    assert pred.solver_setups == 1
+    assert pred.solver_setups == 2  # one OSQP object per form: weighted and exact
     frames = interpolate_motion([first, warm], 5)
     np.testing.assert_allclose(frames[-1], warm.q, atol=1e-14)
 

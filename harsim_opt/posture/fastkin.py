@@ -63,6 +63,8 @@ class Kinematics:
         # a proximal to (or equal to) b, by row order (parents come first)
         rows = self.row_of_dof
         self.proximal = rows[:, None] <= rows[None, :]
+        # a moves everything b moves (a on b's path, or a = b)
+        self.ancestor = self.path[rows][:, rows].T
         self.prismatic_dof = np.flatnonzero(~self.revolute_dof)
         # subtree masses and mass-weighted membership for the centre-of-mass Jacobian
         self.mc_weights = self.moves_segment * self.mass  # (N_DOF, 44), kg
@@ -132,4 +134,13 @@ class Kinematics:
         G = m @ J_lin  # (k, N_DOF, N_DOF): G[a, b] = (f × z_a) · J_b
         mask = self.proximal[None] & on[:, :, None] & on[:, None, :]
         U = np.where(mask, G, 0.0).sum(axis=0)
+        return U + U.T - np.diag(np.diag(U))
+
+    def com_hessian(self, ks: KinState, force: np.ndarray, J_com: np.ndarray) -> np.ndarray:
+        """``f · ∂²c/∂q∂q`` ``(N_DOF, N_DOF)`` of the whole-body centre of mass ``c`` for a
+        force ``f (3,)``, with ``J_com (3, N_DOF)`` its Jacobian (:meth:`com_jacobian`):
+        for ``a`` on the path of ``b`` every segment ``b`` moves is moved by ``a`` too, so
+        the mass-weighted sum of ``z_a × J_b`` over them is ``z_a × J_com_b``."""
+        m = np.cross(force[None, :], ks.axis)  # (N_DOF, 3): f × z_a
+        U = np.where(self.ancestor, m @ J_com, 0.0)
         return U + U.T - np.diag(np.diag(U))

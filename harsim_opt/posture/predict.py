@@ -157,6 +157,7 @@ SLACK_GROUPS = ("feet", "balance", "rest", "penetration", "hamstrings")
 FOOT_POINTS = ("heel", "mtp", "toe")
 #: Weighted errors (per m) below which a point's second-order term is skipped.
 FORCE_FLOOR = 1e-6
+EXACT_GAIN = 0.3
 QP_SOLVERS = ("osqp", "cvxpy")
 
 
@@ -193,6 +194,9 @@ class Settings:
     max_translation_step: float = 0.15  # m: largest base translation per iteration
     merit_penalty: float = 1e6  # per m² (per rad²): ν of the watchdog's merit function
     second_order: bool = True  # add the task errors' curvature near the solution
+    exact_targets: bool = True  # targets as linearised equalities near the solution
+    exact_step: float = 1e-3  # rad (m): ... after a step smaller than this (or warm)
+    lm_exact: float = 1e-3  # λ when switching to the exact form
     newton_radius: float = 0.1  # m (rad): ... once every task error is below this
     curvature_step: float = 1e-3  # rad (m): ... and kept after steps smaller than this
     # geometry of balance and contacts
@@ -513,8 +517,10 @@ class _State:
     J_com: np.ndarray  # (3, n)
     kin: KinState
     J_lin_dof: np.ndarray  # (K, 3, N_DOF)
+    J_com_dof: np.ndarray  # (3, N_DOF): the body's centre of mass
     forces: np.ndarray | None = None  # weighted task errors at the points, set by terms()
     near: bool = False  # every task error within the Newton radius, set by terms()
+    balance_normals: np.ndarray | None = None  # (edges, 2), set by terms()
 
 
 class _Problem:
@@ -554,6 +560,7 @@ class _Problem:
         self.contact_forces = np.zeros((self.K, 3))
         self.deltas: dict[str, np.ndarray] = {}
         self.force_maps: dict[str, list] = {}
+        self.task_weights: dict[str, np.ndarray] = {}
 
         # structural dependency of each point (and of the centre of mass) on z
         nz = (rmap.S != 0).astype(float)
@@ -745,7 +752,8 @@ class _Problem:
         J_dof = kin.point_jacobians(ks, self.on, world)  # (K, 6, N_DOF)
         J = (J_dof.reshape(-1, S.shape[0]) @ S).reshape(self.K, 6, -1)  # one GEMM
         lin = J_dof[:, :3]
-        J_com = kin.com_jacobian(ks) @ S
+        J_com_dof = kin.com_jacobian(ks)
+        J_com = J_com_dof @ S
         com_body = ks.body_com
         com = com_body
         if self.res.hold is not None and self.res.hold[1] > 0:
@@ -755,7 +763,7 @@ class _Problem:
             J_obj = J[self.i_hold, :3].mean(axis=0)
             com = (M * com_body + m * c_obj) / (M + m)
             J_com = (M * J_com + m * J_obj) / (M + m)
-        return _State(q, frames, world, J, com_body, com, J_com, ks, lin)
+        return _State(q, frames, world, J, com_body, com, J_com, ks, lin, J_com_dof)
 
     def polygon(self, st: _State) -> np.ndarray:
         """Support polygon vertices (counter-clockwise), m."""
@@ -840,7 +848,10 @@ class _Problem:
     def _mask(self, i: int, rows: int) -> np.ndarray:
         return np.broadcast_to(self.dep[i], (rows, self.rmap.n))
 
-    def terms(self, z: np.ndarray, st: _State) -> QPTerms:
+    def terms(self, z: np.ndarray, st: _State, *, exact: bool = False) -> QPTerms:
+        """The QP terms linearised at ``z``: task terms as weighted costs with their
+        multiplier shifts or, ``exact``, as linearised equalities ``J dz = -e`` (hard
+        constraint blocks named as the costs, listed first)."""
         s, res, n = self.set, self.res, self.rmap.n
         costs: list[CostTerm] = []
         blocks: list[ConstraintBlock] = []
@@ -850,9 +861,11 @@ class _Problem:
             """A task term with its multiplier shift; ``at`` lists (point, B) with the
             force on the point ``B @ (w e)``."""
             w = np.broadcast_to(np.asarray(w, float), e.shape).copy()
-            e = e + self.shifts.get(name, 0.0) / w
+            if not exact:
+                e = e + self.shifts.get(name, 0.0) / w
             costs.append(CostTerm(name, J, e, w, mask))
             self.force_maps[name] = at
+            self.task_weights[name] = w
             for i, B in at:
                 forces[i] += B @ (w * e)
 
@@ -899,6 +912,7 @@ class _Problem:
         if self.poly_capacity:
             normals, corners, used = self.fixed_edges or _edges(self.polygon(st),
                                                                 self.poly_capacity)
+            st.balance_normals = normals
             G = normals @ st.J_com[:2]
             lower = s.balance_margin - np.einsum("ij,ij->i", normals, st.com[:2] - corners)
             lower[used:] = -np.inf
@@ -937,9 +951,36 @@ class _Problem:
         st.forces = forces
         st.near = not costs or max(float(np.max(np.abs(c.e))) for c in costs) \
             < s.newton_radius
+        if exact:
+            blocks = [ConstraintBlock(c.name, c.J, -c.e, -c.e, c.mask, None,
+                                      tuple(f"{c.name} [{k}]" for k in range(len(c.e))))
+                      for c in costs] + blocks
+            costs = []
         return QPTerms(self.rmap.names, z.copy(), self.z_ref, self.C,
                        np.full(n, s.damping), self.lower - z, self.upper - z, costs, blocks,
                        SLACK_GROUPS, s.slack_penalty, s.slack_quadratic).with_step(self.largest)
+
+    def task_names(self) -> list[str]:
+        """Names of the task terms (costs, or equality blocks in the exact form)."""
+        return list(self.force_maps)
+
+    def task_forces(self, y: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Forces ``(K, 3)`` at the body points of task multipliers ``y`` (per term)."""
+        forces = np.zeros((self.K, 3))
+        for name, at in self.force_maps.items():
+            v = y.get(name)
+            if v is not None:
+                for i, B in at:
+                    forces[i] += B @ v
+        return forces
+
+    def exact_error(self, terms: QPTerms) -> float:
+        """Largest task error of exact-form terms, m (rad)."""
+        out = 0.0
+        for b in terms.blocks:
+            if b.name in self.force_maps and b.lower.size:
+                out = max(out, float(np.max(np.abs(b.lower))))
+        return out
 
     def curvature(self, st: _State) -> np.ndarray | None:
         """The second-order curvature factor (Newton model) once every task error is
@@ -949,7 +990,41 @@ class _Problem:
             return None
         return self._curvature(st, st.forces)
 
-    def _curvature(self, st: _State, forces: np.ndarray) -> np.ndarray:
+    def exact_curvature(self, st: _State, terms: QPTerms, y: Mapping[str, np.ndarray]
+                        ) -> np.ndarray:
+        """Curvature factor of the exact form: the Lagrangian's Hessian (the task
+        multipliers ``y`` as forces) plus ``Σ w JᵀJ`` of the task rows, which changes no
+        step (``J dz`` is fixed by the equalities) but makes the Hessian positive definite
+        wherever its reduced part is."""
+        extra = np.zeros((self.rmap.n, self.rmap.n))
+        for b in terms.blocks:
+            w = self.task_weights.get(b.name)
+            if w is None and b.name == "feet on floor":
+                w = self.set.rest_weight
+            if w is None and b.name == "balance" and "balance" in y:
+                w = np.where(y["balance"] != 0.0, self.set.rest_weight, 0.0)
+            if w is not None:
+                extra += (b.G.T * (EXACT_GAIN * w)) @ b.G
+        z = terms.z
+        tol = self.set.constraint_tolerance
+        held = (z - self.lower <= tol) | (self.upper - z <= tol)
+        extra[held, held] += EXACT_GAIN * self.set.rest_weight
+        forces, com_force = self.task_forces(y), None
+        yb = y.get("balance")
+        if yb is not None and st.balance_normals is not None:
+            f = np.zeros(3)
+            f[:2] = yb @ st.balance_normals  # the balance rows' force at the centre of mass
+            com_force = f
+            if self.res.hold is not None and self.res.hold[1] > 0:
+                m, M = self.res.hold[1], self.kin.M
+                com_force = f * M / (M + m)
+                for i in self.i_hold:
+                    forces[i] += f * m / (M + m) / len(self.i_hold)
+        return self._curvature(st, forces, extra, com_force)
+
+    def _curvature(self, st: _State, forces: np.ndarray,
+                   extra: np.ndarray | None = None,
+                   com_force: np.ndarray | None = None) -> np.ndarray:
         """Factor ``L`` of the positive semidefinite part of ``diag(C) + Sᵀ (Σ f_k·∇²p_k) S``
         with ``f_k`` the weighted errors acting at the body points (:mod:`.fastkin`) plus
         the multipliers of the feet equalities (the floor's reactions: the curvature of the
@@ -957,9 +1032,16 @@ class _Problem:
         forces = forces + self.contact_forces
         active = np.flatnonzero(np.linalg.norm(forces, axis=1) > FORCE_FLOOR)
         H = np.diag(self.C).astype(float)
+        if extra is not None:
+            H = H + extra
+        Hq = None
         if active.size:
             Hq = self.kin.force_hessian(st.kin, self.seg[active], st.J_lin_dof[active],
                                         forces[active])
+        if com_force is not None and np.any(com_force):
+            Hc = self.kin.com_hessian(st.kin, com_force, st.J_com_dof)
+            Hq = Hc if Hq is None else Hq + Hc
+        if Hq is not None:
             S = self.rmap.S
             H = H + S.T @ Hq @ S
         H = 0.5 * (H + H.T)
@@ -1072,6 +1154,14 @@ def _merit(terms: QPTerms, nu: float, dz: np.ndarray | None = None) -> float:
     return terms.model(dz) + 0.5 * nu * float(v @ v)
 
 
+def _clip_shifts(y: Mapping[str, np.ndarray], terms: QPTerms, cap: float,
+                 prob: _Problem) -> dict[str, np.ndarray]:
+    """Multipliers of the exact form as shifts of the weighted form (within ``cap`` m or
+    rad of the target)."""
+    w = prob.task_weights
+    return {k: np.clip(v, -cap * w[k], cap * w[k]) for k, v in y.items() if k in w}
+
+
 def _lookup(keys, sources, default):
     for src in sources:
         for k in keys:
@@ -1174,19 +1264,19 @@ class PosturePredictor:
         mats = assemble(terms, elastic=elastic)
         return QPProblem(terms, mats, self._pattern(mats), z, prob.rmap.posture(z))
 
-    def _step(self, terms: QPTerms, reset: set, prob: _Problem | None = None
-              ) -> tuple[QPResult, bool]:
-        """Solve one step's QP: the hard form, and the elastic form if that is
-        infeasible. Returns the result and whether the elastic form was used; passes the
-        multipliers to ``prob``."""
+    def _step(self, terms: QPTerms, reset: set, prob: _Problem | None = None, *,
+              soften: bool = True) -> tuple[QPResult, bool]:
+        """Solve one step's QP: the hard form, and (``soften``) the elastic form if that
+        is infeasible. Returns the result and whether the elastic form was used; passes
+        the multipliers to ``prob``."""
         if self.settings.qp_solver == "cvxpy":
             res, elastic = solve_cvxpy(terms), False
-            if not res.solved and "infeasible" in res.status:
+            if soften and not res.solved and "infeasible" in res.status:
                 res, elastic = solve_cvxpy(terms, elastic=True), True
             if prob is not None and res.usable:
                 prob.take_multipliers(res.duals)
             return res, elastic
-        for elastic in (False, True):
+        for elastic in ((False, True) if soften else (False,)):
             mats = assemble(terms, elastic=elastic)
             pattern = self._pattern(mats)
             if pattern.key not in reset:  # first use in this prediction: forget history
@@ -1197,7 +1287,7 @@ class PosturePredictor:
                 if prob is not None and res.usable:
                     prob.take_multipliers(res.duals)
                 return res, elastic
-        return res, True
+        return res, soften
 
     def solve(self, task: Task, workplace: Workplace | None = None, *, start=None,
               strategy=None) -> PosturePrediction:
@@ -1219,17 +1309,49 @@ class PosturePredictor:
         merit = _merit(terms, nu)
         lam = s.lm_start
         curvature, size, shifted = None, np.inf, 0.0
-        for _ in range(s.max_iterations):
+        warm = isinstance(start, PosturePrediction)
+        exact, try_exact, fallback = False, s.exact_targets, None
+        y: dict[str, np.ndarray] = {}  # task multipliers in the exact form
+        for it in range(s.max_iterations):
+            if (try_exact and not exact and prob.near(terms)
+                    and ((warm and it == 0) or size < s.exact_step)):
+                exact = True
+                if warm and it == 0:
+                    y = {k: v.copy() for k, v in prob.shifts.items()}
+                else:
+                    y = {c.name: c.w * c.e for c in terms.costs}
+                terms = prob.terms(z, st, exact=True)
+                merit = _merit(terms, nu)
+                lam = s.lm_exact
             damping = np.full(prob.rmap.n, lam + s.damping)
-            if not st.near:
-                curvature = None
-            elif curvature is None or not shifted or size >= s.curvature_step:
-                curvature = prob.curvature(st)  # kept through the multiplier phase
-            result, elastic = self._step(
-                replace(terms, curvature=curvature).with_step(prob.largest, damping), reset,
-                prob)
-            n_elastic += elastic
-            statuses.append(("elastic: " if elastic else "") + result.status)
+            if exact:
+                curvature = (prob.exact_curvature(st, terms, y) if s.second_order
+                             else None)
+                result, _ = self._step(
+                    replace(terms, curvature=curvature).with_step(prob.largest, damping),
+                    reset, prob, soften=False)
+                if result.solved:
+                    y = {k: result.duals[k] for k in prob.task_names()}
+                    if "balance" in result.duals:
+                        y["balance"] = result.duals["balance"]
+                else:  # the targets cannot all be met at once: the weighted form
+                    exact, try_exact, fallback = False, False, result.status
+                    statuses.append("exact: " + result.status)
+                    prob.shifts = _clip_shifts(y, terms, s.max_shift, prob)
+                    terms = prob.terms(z, st)
+                    merit = _merit(terms, nu)
+                    lam, curvature = s.lm_start, None
+            if not exact:
+                if not st.near:
+                    curvature = None
+                elif curvature is None or not shifted or size >= s.curvature_step:
+                    curvature = prob.curvature(st)  # kept through the multiplier phase
+                result, elastic = self._step(
+                    replace(terms, curvature=curvature).with_step(prob.largest, damping),
+                    reset, prob)
+                n_elastic += elastic
+            statuses.append(("exact: " if exact else "elastic: " if elastic else "")
+                            + result.status)
             if not result.usable:
                 status = f"qp_failed: {result.status}"
                 break
@@ -1237,6 +1359,28 @@ class PosturePredictor:
             size = float(np.max(np.abs(dz)))
             z = prob.advance(z, dz)
             st = prob.state(z)
+            if exact:
+                before = prob.exact_error(terms)
+                terms = prob.terms(z, st, exact=True)
+                prob.shifts = y
+                if size < s.step_tolerance:
+                    status, converged = "converged", True
+                    break
+                after = prob.exact_error(terms)
+                if after > s.shift_progress * before and after > s.shift_tolerance:
+                    # not converging (a target beyond reach whose linearisation can be
+                    # met): the weighted form from here
+                    exact, try_exact, fallback = False, False, "no progress"
+                    prob.shifts = _clip_shifts(y, terms, s.max_shift, prob)
+                    terms = prob.terms(z, st)
+                    merit = _merit(terms, nu)
+                    lam, curvature = s.lm_start, None
+                    continue
+                merit_new = _merit(terms, nu)
+                lam = (min(4.0 * lam, s.lm_max) if merit_new > merit * (1 + 1e-12) + 1e-300
+                       else max(0.5 * lam, s.lm_min))
+                merit = merit_new
+                continue
             terms = prob.terms(z, st)
             shifted = 0.0
             if size < s.shift_step and prob.near(terms):
