@@ -990,21 +990,34 @@ class _Problem:
             return None
         return self._curvature(st, st.forces)
 
-    def exact_curvature(self, st: _State, terms: QPTerms, y: Mapping[str, np.ndarray]
-                        ) -> np.ndarray:
-        """Curvature factor of the exact form: the Lagrangian's Hessian (the task
-        multipliers ``y`` as forces) plus ``Σ w JᵀJ`` of the task rows, which changes no
-        step (``J dz`` is fixed by the equalities) but makes the Hessian positive definite
-        wherever its reduced part is."""
-        extra = np.zeros((self.rmap.n, self.rmap.n))
+    def exact_penalties(self, terms: QPTerms, y: Mapping[str, np.ndarray]
+                        ) -> dict[str, np.ndarray]:
+        """Weights ``ρ`` per row of the exact form's equality blocks (tasks, feet) and of
+        the balance rows active in the last QP (``y`` nonzero): the curvature
+        ``Σ ρ GᵀG`` added to the Hessian changes no step on those rows' face (``G dz`` is
+        fixed there) but makes the Hessian positive definite wherever its reduced part
+        is; it moves their multipliers by ``-ρ G dz`` (:meth:`exact_duals`)."""
+        out = {}
         for b in terms.blocks:
             w = self.task_weights.get(b.name)
             if w is None and b.name == "feet on floor":
-                w = self.set.rest_weight
+                w = np.full(len(b.lower), self.set.rest_weight)
             if w is None and b.name == "balance" and "balance" in y:
                 w = np.where(y["balance"] != 0.0, self.set.rest_weight, 0.0)
             if w is not None:
-                extra += (b.G.T * (EXACT_GAIN * w)) @ b.G
+                out[b.name] = EXACT_GAIN * w
+        return out
+
+    def exact_curvature(self, st: _State, terms: QPTerms, y: Mapping[str, np.ndarray],
+                        penalties: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Curvature factor of the exact form: the Lagrangian's Hessian (the multipliers
+        ``y`` of the tasks, the feet and balance as forces) plus the ``penalties``
+        (:meth:`exact_penalties`) and as much on the variables at a bound."""
+        extra = np.zeros((self.rmap.n, self.rmap.n))
+        for b in terms.blocks:
+            rho = penalties.get(b.name)
+            if rho is not None:
+                extra += (b.G.T * rho) @ b.G
         z = terms.z
         tol = self.set.constraint_tolerance
         held = (z - self.lower <= tol) | (self.upper - z <= tol)
@@ -1021,6 +1034,19 @@ class _Problem:
                 for i in self.i_hold:
                     forces[i] += f * m / (M + m) / len(self.i_hold)
         return self._curvature(st, forces, extra, com_force)
+
+    def exact_duals(self, terms: QPTerms, duals: Mapping[str, np.ndarray], dz: np.ndarray,
+                    penalties: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The multipliers of the exact form's tasks, feet and balance rows with the
+        penalties' share ``ρ G dz`` put back; passes the feet's on (contact forces)."""
+        out = {}
+        for b in terms.blocks:
+            if b.name in self.task_weights or b.name in ("feet on floor", "balance"):
+                v = np.asarray(duals.get(b.name, np.zeros(len(b.lower))), float)
+                rho = penalties.get(b.name)
+                out[b.name] = v if rho is None else v + rho * (b.G @ dz)
+        self.take_multipliers(out)
+        return out
 
     def _curvature(self, st: _State, forces: np.ndarray,
                    extra: np.ndarray | None = None,
@@ -1322,18 +1348,18 @@ class PosturePredictor:
                     y = {c.name: c.w * c.e for c in terms.costs}
                 terms = prob.terms(z, st, exact=True)
                 merit = _merit(terms, nu)
-                lam = s.lm_exact
+                lam, last = s.lm_exact, np.inf
             damping = np.full(prob.rmap.n, lam + s.damping)
             if exact:
-                curvature = (prob.exact_curvature(st, terms, y) if s.second_order
+                penalties = prob.exact_penalties(terms, y)
+                curvature = (prob.exact_curvature(st, terms, y, penalties) if s.second_order
                              else None)
                 result, _ = self._step(
                     replace(terms, curvature=curvature).with_step(prob.largest, damping),
                     reset, prob, soften=False)
                 if result.solved:
-                    y = {k: result.duals[k] for k in prob.task_names()}
-                    if "balance" in result.duals:
-                        y["balance"] = result.duals["balance"]
+                    y = prob.exact_duals(terms, result.duals, result.x[:prob.rmap.n],
+                                         penalties if s.second_order else {})
                 else:  # the targets cannot all be met at once: the weighted form
                     exact, try_exact, fallback = False, False, result.status
                     statuses.append("exact: " + result.status)
@@ -1363,10 +1389,13 @@ class PosturePredictor:
                 before = prob.exact_error(terms)
                 terms = prob.terms(z, st, exact=True)
                 prob.shifts = y
-                if size < s.step_tolerance:
+                after = prob.exact_error(terms)
+                if size < s.step_tolerance or (
+                        size < last and size * size / last < s.step_tolerance
+                        and after < s.step_tolerance):
                     status, converged = "converged", True
                     break
-                after = prob.exact_error(terms)
+                last = size
                 if after > s.shift_progress * before and after > s.shift_tolerance:
                     # not converging (a target beyond reach whose linearisation can be
                     # met): the weighted form from here
