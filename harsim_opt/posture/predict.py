@@ -795,6 +795,13 @@ class _Problem:
                 return False
         return True
 
+    def clip_shifts(self, y: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Multipliers of the exact form as shifts of the weighted form's task terms
+        (within ``Settings.max_shift`` m or rad of the target)."""
+        cap = self.set.max_shift
+        return {k: np.clip(v, -cap * w, cap * w) for k, v in y.items()
+                if (w := self.task_weights.get(k)) is not None}
+
     def true_error(self, terms: QPTerms) -> float:
         """Largest task error without the shifts, m (rad)."""
         out = 0.0
@@ -1037,8 +1044,8 @@ class _Problem:
 
     def exact_duals(self, terms: QPTerms, duals: Mapping[str, np.ndarray], dz: np.ndarray,
                     penalties: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """The multipliers of the exact form's tasks, feet and balance rows with the
-        penalties' share ``ρ G dz`` put back; passes the feet's on (contact forces)."""
+        """The multipliers of the exact form's task and balance rows with the penalties'
+        share ``ρ G dz`` put back (the feet's, likewise, become the contact forces)."""
         out = {}
         for b in terms.blocks:
             if b.name in self.task_weights or b.name in ("feet on floor", "balance"):
@@ -1046,6 +1053,7 @@ class _Problem:
                 rho = penalties.get(b.name)
                 out[b.name] = v if rho is None else v + rho * (b.G @ dz)
         self.take_multipliers(out)
+        out.pop("feet on floor", None)
         return out
 
     def _curvature(self, st: _State, forces: np.ndarray,
@@ -1178,14 +1186,6 @@ def _merit(terms: QPTerms, nu: float, dz: np.ndarray | None = None) -> float:
     dz = np.zeros(terms.n) if dz is None else dz
     v = terms.violation(dz)
     return terms.model(dz) + 0.5 * nu * float(v @ v)
-
-
-def _clip_shifts(y: Mapping[str, np.ndarray], terms: QPTerms, cap: float,
-                 prob: _Problem) -> dict[str, np.ndarray]:
-    """Multipliers of the exact form as shifts of the weighted form (within ``cap`` m or
-    rad of the target)."""
-    w = prob.task_weights
-    return {k: np.clip(v, -cap * w[k], cap * w[k]) for k, v in y.items() if k in w}
 
 
 def _lookup(keys, sources, default):
@@ -1324,34 +1324,44 @@ class PosturePredictor:
         s = self.settings
         prob = self._problem(task, workplace, strategy)
         z = prob.start(start)
+        y: dict[str, np.ndarray] = {}  # multipliers of the exact form (tasks, balance)
         if isinstance(start, PosturePrediction) and start.multipliers:
-            prob.shifts = {k: np.array(v, float) for k, v in start.multipliers.items()}
+            y = {k: np.array(v, float) for k, v in start.multipliers.items()}
+        prob.shifts = {k: v for k, v in y.items() if k != "balance"}
         statuses: list[str] = []
-        status, converged, n_elastic = "max_iterations", False, 0
+        status, converged, n_elastic, fallback = "max_iterations", False, 0, None
         reset: set = set()
         nu = s.merit_penalty
         st = prob.state(z)
-        terms = prob.terms(z, st)
+        exact = False
+        if s.exact_targets and isinstance(start, PosturePrediction):
+            terms = prob.terms(z, st, exact=True)
+            exact = prob.exact_error(terms) < s.newton_radius  # warm, near its targets
+        if not exact:
+            terms = prob.terms(z, st)
         merit = _merit(terms, nu)
-        lam = s.lm_start
-        curvature, size, shifted = None, np.inf, 0.0
-        warm = isinstance(start, PosturePrediction)
-        exact, try_exact, fallback = False, s.exact_targets, None
-        y: dict[str, np.ndarray] = {}  # task multipliers in the exact form
-        for it in range(s.max_iterations):
-            if (try_exact and not exact and prob.near(terms)
-                    and ((warm and it == 0) or size < s.exact_step)):
-                exact = True
-                if warm and it == 0:
-                    y = {k: v.copy() for k, v in prob.shifts.items()}
-                else:
-                    y = {c.name: c.w * c.e for c in terms.costs}
+        lam = s.lm_exact if exact else s.lm_start
+        curvature, size, shifted, last = None, np.inf, 0.0, np.inf
+
+        def weighted(reason):
+            """Leave the exact form for good: its multipliers become the shifts."""
+            nonlocal exact, fallback, terms, merit, lam, curvature
+            exact, fallback = False, reason
+            prob.shifts = prob.clip_shifts(y)
+            terms = prob.terms(z, st)
+            merit, lam, curvature = _merit(terms, nu), s.lm_start, None
+
+        for _ in range(s.max_iterations):
+            if (not exact and fallback is None and s.exact_targets
+                    and size < s.exact_step and prob.near(terms)):
+                exact = True  # the multiplier phase: the exact form from here
+                y = {c.name: c.w * c.e for c in terms.costs}
                 terms = prob.terms(z, st, exact=True)
-                merit = _merit(terms, nu)
-                lam, last = s.lm_exact, np.inf
+                merit, lam, last = _merit(terms, nu), s.lm_exact, np.inf
             damping = np.full(prob.rmap.n, lam + s.damping)
+            elastic = False
             if exact:
-                penalties = prob.exact_penalties(terms, y)
+                penalties = prob.exact_penalties(terms, y) if s.second_order else {}
                 curvature = (prob.exact_curvature(st, terms, y, penalties) if s.second_order
                              else None)
                 result, _ = self._step(
@@ -1359,14 +1369,10 @@ class PosturePredictor:
                     reset, prob, soften=False)
                 if result.solved:
                     y = prob.exact_duals(terms, result.duals, result.x[:prob.rmap.n],
-                                         penalties if s.second_order else {})
-                else:  # the targets cannot all be met at once: the weighted form
-                    exact, try_exact, fallback = False, False, result.status
-                    statuses.append("exact: " + result.status)
-                    prob.shifts = _clip_shifts(y, terms, s.max_shift, prob)
-                    terms = prob.terms(z, st)
-                    merit = _merit(terms, nu)
-                    lam, curvature = s.lm_start, None
+                                         penalties)
+                else:  # the targets cannot all be met at once (beyond reach, or in
+                    statuses.append("exact: " + result.status)  # conflict with limits)
+                    weighted(result.status)
             if not exact:
                 if not st.near:
                     curvature = None
@@ -1388,23 +1394,18 @@ class PosturePredictor:
             if exact:
                 before = prob.exact_error(terms)
                 terms = prob.terms(z, st, exact=True)
-                prob.shifts = y
                 after = prob.exact_error(terms)
+                # converged: a step below the tolerance, or one whose successor (by the
+                # last contraction ratio) would be, with the targets met
                 if size < s.step_tolerance or (
-                        size < last and size * size / last < s.step_tolerance
+                        size < last < np.inf and size * size < s.step_tolerance * last
                         and after < s.step_tolerance):
                     status, converged = "converged", True
                     break
-                last = size
                 if after > s.shift_progress * before and after > s.shift_tolerance:
-                    # not converging (a target beyond reach whose linearisation can be
-                    # met): the weighted form from here
-                    exact, try_exact, fallback = False, False, "no progress"
-                    prob.shifts = _clip_shifts(y, terms, s.max_shift, prob)
-                    terms = prob.terms(z, st)
-                    merit = _merit(terms, nu)
-                    lam, curvature = s.lm_start, None
+                    weighted("no progress")  # e.g. a target just beyond reach
                     continue
+                last = size
                 merit_new = _merit(terms, nu)
                 lam = (min(4.0 * lam, s.lm_max) if merit_new > merit * (1 + 1e-12) + 1e-300
                        else max(0.5 * lam, s.lm_min))
@@ -1426,6 +1427,7 @@ class PosturePredictor:
                 lam = (min(4.0 * lam, s.lm_max) if merit_new > merit * (1 + 1e-12) + 1e-300
                        else max(0.5 * lam, s.lm_min))
             merit = merit_new
+        multipliers = y if exact else prob.shifts
         rep = prob.report(z, st)
         supports, loads = prob.supports_and_loads(st)
         warnings = tuple(check_rom(self.skeleton, st.q))
@@ -1448,7 +1450,7 @@ class PosturePredictor:
             supports=supports, loads=loads, feet_on_floor=prob.feet_on_floor,
             warnings=warnings, qp_status=tuple(statuses), neutral=prob.res.neutral,
             strategy=prob.res.strategy.name if prob.res.strategy else None,
-            notes=notes, multipliers={k: v.copy() for k, v in prob.shifts.items()})
+            notes=notes, multipliers={k: v.copy() for k, v in multipliers.items()})
 
 
 def predict_posture(skeleton: Skeleton, task: Task, workplace: Workplace | None = None, *,
