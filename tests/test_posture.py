@@ -219,6 +219,27 @@ def test_osqp_step_matches_the_cvxpy_reference(sk):
         np.testing.assert_allclose(res.x[:n], ref.x[:n], atol=1e-5)  # rad (m)
 
 
+def test_exact_form_step_and_multipliers_match_the_cvxpy_reference(sk):
+    """The exact form (targets as equality rows, no lifted task rows) from a warm start:
+    OSQP and the cvxpy reference give the same step, the step meets the linearised
+    targets, and both give the targets' multipliers alike."""
+    task = Task(targets=(HandTarget("grip_r", [0.35, -0.15, 0.92]),
+                         HandTarget("grip_l", [0.35, 0.15, 0.92])))
+    wp = Workplace(table=Table(height=0.8, position=[0.2, 0.0]))
+    prev = PosturePredictor(sk).solve(task, wp.replace("table", height=0.79))
+    qp = build_qp(sk, task, wp, start=prev, exact=True)
+    assert not qp.terms.costs and qp.matrices.n == qp.matrices.A.shape[1]  # not lifted
+    names = [b.name for b in qp.terms.blocks]
+    assert names[:2] == ["target grip_r", "target grip_l"]
+    ref, res = qp.solve_cvxpy(), qp.solve_osqp()
+    assert ref.solved and res.solved
+    n = qp.terms.n
+    np.testing.assert_allclose(res.x[:n], ref.x[:n], atol=1e-5)
+    for b in qp.terms.blocks[:2]:
+        np.testing.assert_allclose(b.G @ ref.x[:n], b.lower, atol=1e-9)  # J dz = -e
+        np.testing.assert_allclose(res.duals[b.name], ref.duals[b.name], atol=1e-4)
+
+
 def test_hamstrings_limit_is_an_elastic_inequality(sk):
     """Hips flexed 120 deg with straight knees, 40 deg past the hamstrings' limit: one step
     undoes at most 0.5 rad of hip flexion plus half of 20 deg of knee flexion (the stoop

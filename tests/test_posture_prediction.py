@@ -319,6 +319,43 @@ def test_warm_unreachable_points_are_still_infeasible(sk):
         prev = r
 
 
+def test_warm_target_just_beyond_reach_falls_back_to_the_weighted_form(sk):
+    """Hands 1.3 m ahead, started warm from 1.2 m: once near, the exact form is tried, but
+    its linearised targets cannot be met; the weighted form with shifts takes over and the
+    result is flagged infeasible with its distances."""
+    pred = PosturePredictor(sk)
+    prev = pred.solve(*_table_task(0.8, 1.2))
+    assert prev.feasible
+    r = pred.solve(*_table_task(0.8, 1.3), start=prev)
+    assert any(x.startswith("exact: ") for x in r.qp_status)
+    assert not r.qp_status[-1].startswith("exact")
+    assert any("weighted form" in n for n in r.notes)
+    assert not r.feasible and not r.status.startswith("qp_failed")
+    for side in "lr":
+        hand = landmark(sk, pose(sk, r.q), f"grip_{side}")[0]
+        target = np.array([1.3, 0.15 if side == "l" else -0.15, 0.92])
+        assert r.target_distance[f"grip_{side}"] == pytest.approx(
+            np.linalg.norm(hand - target))
+        assert 1e-3 < r.target_distance[f"grip_{side}"] < 0.1
+    _check_standing(sk, r)
+
+
+def test_weighted_form_alone_gives_the_same_postures(sk):
+    """The exact form (targets as equalities) and the weighted form with multiplier shifts
+    alone (``exact_targets=False``) converge to the same optimum, cold and warm."""
+    alone = Settings(exact_targets=False)
+    prev = {}
+    for h in (0.80, 0.81):
+        task, wp = _table_task(h)
+        for name, s in (("exact", Settings()), ("weighted", alone)):
+            r = PosturePredictor(sk, settings=s).solve(task, wp, start=prev.get(name))
+            assert r.feasible and r.converged
+            assert any(x.startswith("exact") for x in r.qp_status) == (name == "exact")
+            prev[name] = r
+        np.testing.assert_allclose(prev["exact"].q, prev["weighted"].q, atol=1e-6, rtol=0)
+        assert prev["exact"].iterations < prev["weighted"].iterations
+
+
 # --- property test ----------------------------------------------------------------------
 
 

@@ -997,20 +997,18 @@ class _Problem:
             return None
         return self._curvature(st, st.forces)
 
-    def exact_penalties(self, terms: QPTerms, y: Mapping[str, np.ndarray]
-                        ) -> dict[str, np.ndarray]:
-        """Weights ``ρ`` per row of the exact form's equality blocks (tasks, feet) and of
-        the balance rows active in the last QP (``y`` nonzero): the curvature
-        ``Σ ρ GᵀG`` added to the Hessian changes no step on those rows' face (``G dz`` is
-        fixed there) but makes the Hessian positive definite wherever its reduced part
-        is; it moves their multipliers by ``-ρ G dz`` (:meth:`exact_duals`)."""
+    def exact_penalties(self, terms: QPTerms) -> dict[str, np.ndarray]:
+        """Weights ``ρ`` per row of the exact form's equality blocks (tasks, feet): the
+        curvature ``Σ ρ GᵀG`` added to the Hessian changes no step (``G dz`` is fixed by
+        the equalities) but makes the Hessian positive definite wherever its part on
+        their null space is; it moves their multipliers by ``-ρ G dz``
+        (:meth:`exact_duals`). Inequalities get none: on an inactive row it would bend
+        the step and leave a spurious multiplier that decays only linearly."""
         out = {}
         for b in terms.blocks:
             w = self.task_weights.get(b.name)
             if w is None and b.name == "feet on floor":
                 w = np.full(len(b.lower), self.set.rest_weight)
-            if w is None and b.name == "balance" and "balance" in y:
-                w = np.where(y["balance"] != 0.0, self.set.rest_weight, 0.0)
             if w is not None:
                 out[b.name] = EXACT_GAIN * w
         return out
@@ -1019,16 +1017,12 @@ class _Problem:
                         penalties: Mapping[str, np.ndarray]) -> np.ndarray:
         """Curvature factor of the exact form: the Lagrangian's Hessian (the multipliers
         ``y`` of the tasks, the feet and balance as forces) plus the ``penalties``
-        (:meth:`exact_penalties`) and as much on the variables at a bound."""
+        (:meth:`exact_penalties`)."""
         extra = np.zeros((self.rmap.n, self.rmap.n))
         for b in terms.blocks:
             rho = penalties.get(b.name)
             if rho is not None:
                 extra += (b.G.T * rho) @ b.G
-        z = terms.z
-        tol = self.set.constraint_tolerance
-        held = (z - self.lower <= tol) | (self.upper - z <= tol)
-        extra[held, held] += EXACT_GAIN * self.set.rest_weight
         forces, com_force = self.task_forces(y), None
         yb = y.get("balance")
         if yb is not None and st.balance_normals is not None:
@@ -1281,12 +1275,18 @@ class PosturePredictor:
         return pat
 
     def build_qp(self, task: Task, workplace: Workplace | None = None, *, start=None,
-                 strategy=None, elastic: bool = False) -> QPProblem:
+                 strategy=None, elastic: bool = False, exact: bool = False) -> QPProblem:
         """The first QP of a prediction (at ``start``), without solving it; ``elastic``
-        gives its softened form."""
+        gives its softened form, ``exact`` the form with the targets as equalities (and
+        its curvature, with the multipliers of a :class:`PosturePrediction` ``start``)."""
         prob = self._problem(task, workplace, strategy)
         z = prob.start(start)
-        terms = prob.terms(z, prob.state(z))
+        st = prob.state(z)
+        terms = prob.terms(z, st, exact=exact)
+        if exact:
+            y = dict(start.multipliers) if isinstance(start, PosturePrediction) else {}
+            terms = replace(terms, curvature=prob.exact_curvature(
+                st, terms, y, prob.exact_penalties(terms)))
         mats = assemble(terms, elastic=elastic)
         return QPProblem(terms, mats, self._pattern(mats), z, prob.rmap.posture(z))
 
@@ -1329,7 +1329,8 @@ class PosturePredictor:
             y = {k: np.array(v, float) for k, v in start.multipliers.items()}
         prob.shifts = {k: v for k, v in y.items() if k != "balance"}
         statuses: list[str] = []
-        status, converged, n_elastic, fallback = "max_iterations", False, 0, None
+        status, converged, n_elastic, unfinished = "max_iterations", False, 0, 0
+        fallback = None  # why the exact form was left
         reset: set = set()
         nu = s.merit_penalty
         st = prob.state(z)
@@ -1361,7 +1362,7 @@ class PosturePredictor:
             damping = np.full(prob.rmap.n, lam + s.damping)
             elastic = False
             if exact:
-                penalties = prob.exact_penalties(terms, y) if s.second_order else {}
+                penalties = prob.exact_penalties(terms) if s.second_order else {}
                 curvature = (prob.exact_curvature(st, terms, y, penalties) if s.second_order
                              else None)
                 result, _ = self._step(
@@ -1387,6 +1388,7 @@ class PosturePredictor:
             if not result.usable:
                 status = f"qp_failed: {result.status}"
                 break
+            unfinished += not result.solved
             dz = result.x[:prob.rmap.n]
             size = float(np.max(np.abs(dz)))
             z = prob.advance(z, dz)
@@ -1432,8 +1434,10 @@ class PosturePredictor:
         supports, loads = prob.supports_and_loads(st)
         warnings = tuple(check_rom(self.skeleton, st.q))
         feasible = rep["ok"] and not status.startswith("qp_failed")
-        unfinished = sum(not x.startswith(("solved", "elastic: solved")) for x in statuses)
         notes = prob.res.notes
+        if fallback is not None:
+            notes += (f"the targets could not be met as linearised equalities ({fallback}): "
+                      "the weighted form with multiplier shifts took over",)
         if n_elastic:
             notes += (f"{n_elastic} of {len(statuses)} steps needed the elastic (softened) QP: the "
                       "linearised constraints could not all be met",)
@@ -1465,10 +1469,11 @@ def predict_posture(skeleton: Skeleton, task: Task, workplace: Workplace | None 
 
 def build_qp(skeleton: Skeleton, task: Task, workplace: Workplace | None = None, *,
              strategy=None, start=None, settings: Settings | None = None,
-             elastic: bool = False) -> QPProblem:
+             elastic: bool = False, exact: bool = False) -> QPProblem:
     """The first QP of a prediction, without solving it (:meth:`PosturePredictor.build_qp`)."""
     return PosturePredictor(skeleton, workplace, strategy=strategy,
-                            settings=settings).build_qp(task, start=start, elastic=elastic)
+                            settings=settings).build_qp(task, start=start, elastic=elastic,
+                                                        exact=exact)
 
 
 __all__ = ["DEFAULT_WEIGHTS", "HandTarget", "PosturePrediction", "PosturePredictor",
