@@ -23,9 +23,43 @@ mapped by ``S``) and solves one QP (:mod:`.qp`) for the step ``dz``:
   distances are convex). When the linearised constraints cannot all be met, the QP is
   re-solved in its elastic form (:mod:`.qp`).
 
+Near the solution (and from a warm start near its targets) the task terms leave the
+objective and become linearised equalities ``J dz = -e`` (the **exact form**, an SQP step
+with its own OSQP object); the weighted form below brings a cold start there and is the
+fallback when the targets cannot be met.
+
 Design choices, each forced by a measurement on the lifting and table tasks:
 
-* **Moderate task weights plus multiplier shifts.** Weights of 10⁵ per m² (to meet a target
+* **Targets as equalities near the solution (exact form).** With weighted targets and
+  shifts (next item) a warm sweep point needed 7 iterations: 2-3 to follow the moved
+  target, then one per shift update, each cutting the target error by only 5-100x. Once
+  the targets are close (a warm start within :attr:`Settings.newton_radius`, or a cold
+  prediction whose weighted step fell below :attr:`Settings.exact_step`), the task rows
+  are equality constraints and the curvature is the Lagrangian's Hessian: the
+  discomfort's plus ``Σ y·∇²p`` with ``y`` the QP's multipliers of the task rows, of the
+  feet equalities and of the balance rows (a centre-of-mass Hessian,
+  :meth:`.fastkin.Kinematics.com_hessian`); a warm start takes the previous
+  prediction's multipliers. Steps then converge quadratically: 3 iterations per warm
+  sweep point (errors ~3e-2, 6e-4, 4e-7 rad). Two details were needed for that: (1) the
+  Hessian is indefinite (eigenvalues down to -1 from the feet's reactions) and its
+  projection onto the semidefinite cone bent the step, so ``ρ GᵀG`` of the equality rows
+  (tasks and feet, ``ρ = 0.3 w``) is added, which changes no step (``G dz`` is fixed) and
+  makes Cholesky succeed; it shifts the QP's multipliers by ``-ρ G dz``, which is put back
+  before they enter the next Hessian (left in, the vertical hand force was 25x off after
+  a 1 cm move, and the convergence linear); (2) no such penalty on inequalities: on an
+  inactive balance row it left a spurious multiplier that decayed linearly (14
+  iterations for 5 cm steps instead of 3). Infeasible exact QPs (a target beyond reach,
+  or in conflict with a limit or balance), or exact steps that do not halve the target
+  error, hand over to the weighted form for the rest of the prediction, restarted where
+  the exact form was entered (posture and shifts) with as many iterations more: such tasks
+  follow today's path and end as before, reported infeasible with their distances
+  (continuing from the exact form's last posture with its multipliers as shifts settled
+  at worse compromises: 3.2 cm instead of 6.7 mm for a P95 man at a low table).
+  Without ADMM-friendly conditioning the exact QPs need more OSQP iterations (~75-450,
+  weighted ~75-275), so the gain is in the iteration count. Clarabel solved the same QPs
+  robustly in 7-8 interior-point iterations but ~1-1.5 ms each, no faster.
+* **Moderate task weights plus multiplier shifts** (the approach from a cold start and the
+  fallback). Weights of 10⁵ per m² (to meet a target
   within 1 mm by weight alone) make the QP so ill-conditioned that OSQP needs 10⁴ ADMM
   iterations or fails; at 300 per m² the median QP takes 75 iterations. Exactness then
   comes from the method of multipliers: once the step is small, each task residual is
@@ -56,17 +90,21 @@ Design choices, each forced by a measurement on the lifting and table tasks:
 
 Iterations stop when the largest step component is below
 :attr:`Settings.step_tolerance` (1e-6 rad or m) and the shifts have settled (a change
-below 1e-9), or after :attr:`Settings.max_iterations`. The step tolerance was 1e-8: once
+below 1e-9), in the exact form also when the next step predicted from the last
+contraction ratio (``size² / previous size``) is below it with the targets met to 1e-6 m
+(under quadratic convergence the actual next step is far smaller: measured ~1e-8), or
+after :attr:`Settings.max_iterations`. The step tolerance was 1e-8: once
 the shifts have settled the remaining steps are below 1e-7, and stopping at 1e-6 saves
 one iteration per warm sweep point and moves the postures by < 1e-7 rad. The result is a
 :class:`PosturePrediction`: failures, unreachable targets and violated constraints are
 reported in it, never raised.
 
 Warm start. A previous :class:`PosturePrediction` as ``start`` passes on its posture and
-its multiplier shifts (:attr:`PosturePrediction.multipliers`, plain data: the predictor
-keeps no state between predictions but its OSQP objects, which are reset). For a
-reachable task the warm prediction converges to the cold one's optimum (measured on the
-table sweep: within 5e-7 rad). For an unreachable task the shifts freeze where an update
+its multipliers (:attr:`PosturePrediction.multipliers`, plain data: the predictor keeps
+no state between predictions but its OSQP objects, which are reset); within the Newton
+radius of its targets it starts in the exact form. For a reachable task the warm
+prediction converges to the cold one's optimum (measured on the table sweep: within
+1.2e-7 rad; the weighted form alone, ``exact_targets=False``, gives the same postures). For an unreachable task the shifts freeze where an update
 stops cutting the errors, which depends on the path: a warm and a cold prediction may
 settle at different compromises (measured: up to 1.6 rad apart for hands 1.6 m ahead),
 both reported infeasible with their distances. Also tried, and left out: carrying the
@@ -157,6 +195,10 @@ SLACK_GROUPS = ("feet", "balance", "rest", "penetration", "hamstrings")
 FOOT_POINTS = ("heel", "mtp", "toe")
 #: Weighted errors (per m) below which a point's second-order term is skipped.
 FORCE_FLOOR = 1e-6
+#: Penalty ``ρ`` of the exact form's equality rows per unit of their task weight (the
+#: feet: of the rest weight): any ρ large enough for Cholesky gives the same step; near
+#: ``ρ = 100`` per m² the exact QPs took the fewest ADMM iterations (on one degenerate QP:
+#: ρ = 10: ~600, 100: ~450, 300: ~750, 1000: ~800); 0.3 x 300 = 90.
 EXACT_GAIN = 0.3
 QP_SOLVERS = ("osqp", "cvxpy")
 
@@ -195,8 +237,8 @@ class Settings:
     merit_penalty: float = 1e6  # per m² (per rad²): ν of the watchdog's merit function
     second_order: bool = True  # add the task errors' curvature near the solution
     exact_targets: bool = True  # targets as linearised equalities near the solution
-    exact_step: float = 1e-3  # rad (m): ... after a step smaller than this (or warm)
-    lm_exact: float = 1e-3  # λ when switching to the exact form
+    exact_step: float = 1e-3  # rad (m): ... after a weighted step below this (or warm)
+    lm_exact: float = 1e-3  # λ on entering the exact form
     newton_radius: float = 0.1  # m (rad): ... once every task error is below this
     curvature_step: float = 1e-3  # rad (m): ... and kept after steps smaller than this
     # geometry of balance and contacts
@@ -246,7 +288,8 @@ class PosturePrediction:
     status : str
         ``converged``, ``max_iterations`` or ``qp_failed: <solver status>``.
     iterations : int
-        Gauss-Newton iterations (QPs solved).
+        Gauss-Newton iterations (QPs solved): at most ``Settings.max_iterations`` plus
+        those of an exact form that was abandoned.
     solve_time : float
         Wall time of the prediction, s.
     target_distance : dict
@@ -282,7 +325,8 @@ class PosturePrediction:
     notes : tuple of str
         Modelling notes (e.g. a free hand on the thigh gives no support).
     multipliers : dict
-        Converged multiplier shifts ``y`` per task term (per m or rad, times the weight):
+        Converged multipliers ``y`` per task term (the exact form's, or the weighted form's
+        shifts: the same at convergence) and, from the exact form, of the balance rows:
         passed on when the prediction is the ``start`` of the next one in a sweep.
     """
 
@@ -794,13 +838,6 @@ class _Problem:
             if np.any(np.abs(e) > self.set.newton_radius):
                 return False
         return True
-
-    def clip_shifts(self, y: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Multipliers of the exact form as shifts of the weighted form's task terms
-        (within ``Settings.max_shift`` m or rad of the target)."""
-        cap = self.set.max_shift
-        return {k: np.clip(v, -cap * w, cap * w) for k, v in y.items()
-                if (w := self.task_weights.get(k)) is not None}
 
     def true_error(self, terms: QPTerms) -> float:
         """Largest task error without the shifts, m (rad)."""
@@ -1341,21 +1378,31 @@ class PosturePredictor:
         if not exact:
             terms = prob.terms(z, st)
         merit = _merit(terms, nu)
-        lam = s.lm_exact if exact else s.lm_start
+        lam = s.lm_start
         curvature, size, shifted, last = None, np.inf, 0.0, np.inf
+        # the weighted form's state where the exact form was entered
+        entry = (z, dict(prob.shifts), lam, size, len(statuses))
+        if exact:
+            lam = s.lm_exact
+        budget = s.max_iterations
 
         def weighted(reason):
-            """Leave the exact form for good: its multipliers become the shifts."""
-            nonlocal exact, fallback, terms, merit, lam, curvature
+            """Leave the exact form for good: back to where it was entered, and on in the
+            weighted form as if it had not been tried (with as many iterations more)."""
+            nonlocal exact, fallback, terms, merit, lam, curvature, z, st, size, budget
             exact, fallback = False, reason
-            prob.shifts = prob.clip_shifts(y)
+            z, shifts, lam, size, k = entry
+            prob.shifts = dict(shifts)
+            budget += len(statuses) - k
+            st = prob.state(z)
             terms = prob.terms(z, st)
-            merit, lam, curvature = _merit(terms, nu), s.lm_start, None
+            merit, curvature = _merit(terms, nu), None
 
-        for _ in range(s.max_iterations):
+        while len(statuses) < budget:
             if (not exact and fallback is None and s.exact_targets
                     and size < s.exact_step and prob.near(terms)):
                 exact = True  # the multiplier phase: the exact form from here
+                entry = (z, dict(prob.shifts), lam, size, len(statuses))
                 y = {c.name: c.w * c.e for c in terms.costs}
                 terms = prob.terms(z, st, exact=True)
                 merit, lam, last = _merit(terms, nu), s.lm_exact, np.inf
@@ -1437,7 +1484,7 @@ class PosturePredictor:
         notes = prob.res.notes
         if fallback is not None:
             notes += (f"the targets could not be met as linearised equalities ({fallback}): "
-                      "the weighted form with multiplier shifts took over",)
+                      "the weighted form with multiplier shifts took over from where it was entered",)
         if n_elastic:
             notes += (f"{n_elastic} of {len(statuses)} steps needed the elastic (softened) QP: the "
                       "linearised constraints could not all be met",)
