@@ -252,6 +252,7 @@ class Settings:
     # OSQP
     eps: float = 1e-7  # absolute and relative tolerance (when the first polish fails)
     eps_fast: float = 1e-5  # tolerance of the first, polished attempt
+    eps_fast_exact: float = 1e-3  # ... in the exact form (its polish is exact)
     osqp_max_iter: int = 4000  # ADMM iterations per attempt (an unfinished step is used)
     polish: bool = True
     # model
@@ -1278,6 +1279,8 @@ class PosturePredictor:
         s = self.settings
         self._osqp = OsqpSolver(eps=s.eps, eps_fast=s.eps_fast, max_iter=s.osqp_max_iter,
                                 polish=s.polish)
+        self._osqp_exact = OsqpSolver(eps=s.eps, eps_fast=s.eps_fast_exact,
+                                      max_iter=s.osqp_max_iter, polish=s.polish)
         self._maps: dict[tuple[str, str], ReducedMap] = {}
         self._patterns: dict = {}
         self._kin: Kinematics | None = None
@@ -1285,7 +1288,7 @@ class PosturePredictor:
     @property
     def solver_setups(self) -> int:
         """How many OSQP objects have been set up (one per problem structure)."""
-        return self._osqp.setups
+        return self._osqp.setups + self._osqp_exact.setups
 
     def reduced_map(self, neutral: str) -> ReducedMap:
         key = (neutral, self.settings.spread)
@@ -1339,13 +1342,14 @@ class PosturePredictor:
             if prob is not None and res.usable:
                 prob.take_multipliers(res.duals)
             return res, elastic
+        osqp = self._osqp if soften else self._osqp_exact
         for elastic in ((False, True) if soften else (False,)):
             mats = assemble(terms, elastic=elastic)
             pattern = self._pattern(mats)
             if pattern.key not in reset:  # first use in this prediction: forget history
-                self._osqp.reset(pattern)
+                osqp.reset(pattern)
                 reset.add(pattern.key)
-            res = self._osqp.solve(mats, pattern)
+            res = osqp.solve(mats, pattern)
             if res.usable or not res.infeasible:
                 if prob is not None and res.usable:
                     prob.take_multipliers(res.duals)
@@ -1484,7 +1488,8 @@ class PosturePredictor:
         notes = prob.res.notes
         if fallback is not None:
             notes += (f"the targets could not be met as linearised equalities ({fallback}): "
-                      "the weighted form with multiplier shifts took over from where it was entered",)
+                      "the weighted form with multiplier shifts took over from where the "
+                      "exact form was entered",)
         if n_elastic:
             notes += (f"{n_elastic} of {len(statuses)} steps needed the elastic (softened) QP: the "
                       "linearised constraints could not all be met",)
