@@ -55,9 +55,10 @@ Design choices, each forced by a measurement on the lifting and table tasks:
   follow today's path and end as before, reported infeasible with their distances
   (continuing from the exact form's last posture with its multipliers as shifts settled
   at worse compromises: 3.2 cm instead of 6.7 mm for a P95 man at a low table).
-  Without ADMM-friendly conditioning the exact QPs need more OSQP iterations (~75-450,
-  weighted ~75-275), so the gain is in the iteration count. Clarabel solved the same QPs
-  robustly in 7-8 interior-point iterations but ~1-1.5 ms each, no faster.
+  The exact QPs are harder for ADMM than the lifted weighted ones (on one degenerate QP
+  ~450-1700 ADMM iterations to 1e-5, weighted 75-275), hence their looser first
+  tolerance (below). Clarabel solved the same QPs robustly in 7-8 interior-point
+  iterations but took ~1-1.5 ms each, no faster than OSQP's typical ~0.6 ms.
 * **Moderate task weights plus multiplier shifts** (the approach from a cold start and the
   fallback). Weights of 10⁵ per m² (to meet a target
   within 1 mm by weight alone) make the QP so ill-conditioned that OSQP needs 10⁴ ADMM
@@ -104,22 +105,22 @@ its multipliers (:attr:`PosturePrediction.multipliers`, plain data: the predicto
 no state between predictions but its OSQP objects, which are reset); within the Newton
 radius of its targets it starts in the exact form. For a reachable task the warm
 prediction converges to the cold one's optimum (measured on the table sweep: within
-1.2e-7 rad; the weighted form alone, ``exact_targets=False``, gives the same postures). For an unreachable task the shifts freeze where an update
-stops cutting the errors, which depends on the path: a warm and a cold prediction may
-settle at different compromises (measured: up to 1.6 rad apart for hands 1.6 m ahead),
+1.2e-7 rad; the weighted form alone, ``exact_targets=False``, gives the same postures).
+For an unreachable task the shifts freeze where an update stops cutting the errors,
+which depends on the path: a warm and a cold prediction may settle at different
+compromises (measured: up to 1.6 rad apart for hands 1.6 m ahead),
 both reported infeasible with their distances. Also tried, and left out: carrying the
 Levenberg-Marquardt ``λ`` over (the first step, undamped, overshoots along the flat
-directions: 9 iterations instead of 7) and warm-starting OSQP from the previous
-prediction's last QP (its first QP still needs ~175 ADMM iterations, no gain).
+directions: 9 iterations instead of 7, weighted form) and warm-starting OSQP from the
+previous prediction's last QP (its first QP still needs ~175 ADMM iterations, no gain).
 
-Speed (P50 man, one core, ``harsim-opt bench posture``, a noisy 2-core machine): a warm
-sweep point (table height moved by 1 cm) takes a median of 7 iterations, ~20 ms (18-27
-ms across runs): per iteration OSQP ~0.8 ms (update and solve), kinematics ~0.3 ms,
-terms ~0.2 ms, QP assembly ~0.2 ms. The iteration count is set by the multiplier phase:
-two or three steps to follow the moved target under the old shifts, then one iteration
-per shift update, each cutting the remaining target error by a factor of ~5-100 (about
-``1 + wσ``, ``σ`` the targets' compliance), from ~1e-4 m to below 1e-9 m. Cold table
-tasks take ~16 iterations, ~40 ms; crate lifts 18-28, ~60-80 ms.
+Speed (P50 man, one core, ``harsim-opt bench posture``, a noisy 2-core machine shared with
+other jobs): a warm sweep point (table height moved by 1 cm) takes a median of 3
+iterations (was 7 with the weighted form alone), ~8-11 ms CPU and 9-11 ms wall across
+runs (was 18-20 ms). The exact QPs have their own OSQP solver whose first attempt stops
+at 1e-3 before the polish (which is exact when the active set is right; at 1e-5 they
+took up to 3300 ADMM iterations: warm 12-14 ms, squat lift ~90 ms). Cold table tasks
+take ~11 iterations (was 16), ~35-45 ms; crate lifts 15-23 (was 18-28), ~55-85 ms.
 
 Determinism. Every prediction resets the OSQP state it uses (warm start, rho) and the
 adaptive-rho interval is fixed, so the same task, workplace and start give bit-identical
