@@ -23,9 +23,44 @@ mapped by ``S``) and solves one QP (:mod:`.qp`) for the step ``dz``:
   distances are convex). When the linearised constraints cannot all be met, the QP is
   re-solved in its elastic form (:mod:`.qp`).
 
+Near the solution (and from a warm start near its targets) the task terms leave the
+objective and become linearised equalities ``J dz = -e`` (the **exact form**, an SQP step
+with its own OSQP object); the weighted form below brings a cold start there and is the
+fallback when the targets cannot be met.
+
 Design choices, each forced by a measurement on the lifting and table tasks:
 
-* **Moderate task weights plus multiplier shifts.** Weights of 10⁵ per m² (to meet a target
+* **Targets as equalities near the solution (exact form).** With weighted targets and
+  shifts (next item) a warm sweep point needed 7 iterations: 2-3 to follow the moved
+  target, then one per shift update, each cutting the target error by only 5-100x. Once
+  the targets are close (a warm start within :attr:`Settings.newton_radius`, or a cold
+  prediction whose weighted step fell below :attr:`Settings.exact_step`), the task rows
+  are equality constraints and the curvature is the Lagrangian's Hessian: the
+  discomfort's plus ``Σ y·∇²p`` with ``y`` the QP's multipliers of the task rows, of the
+  feet equalities and of the balance rows (a centre-of-mass Hessian,
+  :meth:`.fastkin.Kinematics.com_hessian`); a warm start takes the previous
+  prediction's multipliers. Steps then converge quadratically: 3 iterations per warm
+  sweep point (errors ~3e-2, 6e-4, 4e-7 rad). Two details were needed for that: (1) the
+  Hessian is indefinite (eigenvalues down to -1 from the feet's reactions) and its
+  projection onto the semidefinite cone bent the step, so ``ρ GᵀG`` of the equality rows
+  (tasks and feet, ``ρ = 0.3 w``) is added, which changes no step (``G dz`` is fixed) and
+  makes Cholesky succeed; it shifts the QP's multipliers by ``-ρ G dz``, which is put back
+  before they enter the next Hessian (left in, the vertical hand force was 25x off after
+  a 1 cm move, and the convergence linear); (2) no such penalty on inequalities: on an
+  inactive balance row it left a spurious multiplier that decayed linearly (14
+  iterations for 5 cm steps instead of 3). Infeasible exact QPs (a target beyond reach,
+  or in conflict with a limit or balance), or exact steps that do not halve the target
+  error, hand over to the weighted form for the rest of the prediction, restarted where
+  the exact form was entered (posture and shifts) with as many iterations more: such tasks
+  follow today's path and end as before, reported infeasible with their distances
+  (continuing from the exact form's last posture with its multipliers as shifts settled
+  at worse compromises: 3.2 cm instead of 6.7 mm for a P95 man at a low table).
+  The exact QPs are harder for ADMM than the lifted weighted ones (on one degenerate QP
+  ~450-1700 ADMM iterations to 1e-5, weighted 75-275), hence their looser first
+  tolerance (below). Clarabel solved the same QPs robustly in 7-8 interior-point
+  iterations but took ~1-1.5 ms each, no faster than OSQP's typical ~0.6 ms.
+* **Moderate task weights plus multiplier shifts** (the approach from a cold start and the
+  fallback). Weights of 10⁵ per m² (to meet a target
   within 1 mm by weight alone) make the QP so ill-conditioned that OSQP needs 10⁴ ADMM
   iterations or fails; at 300 per m² the median QP takes 75 iterations. Exactness then
   comes from the method of multipliers: once the step is small, each task residual is
@@ -56,32 +91,36 @@ Design choices, each forced by a measurement on the lifting and table tasks:
 
 Iterations stop when the largest step component is below
 :attr:`Settings.step_tolerance` (1e-6 rad or m) and the shifts have settled (a change
-below 1e-9), or after :attr:`Settings.max_iterations`. The step tolerance was 1e-8: once
+below 1e-9), in the exact form also when the next step predicted from the last
+contraction ratio (``size² / previous size``) is below it with the targets met to 1e-6 m
+(under quadratic convergence the actual next step is far smaller: measured ~1e-8), or
+after :attr:`Settings.max_iterations`. The step tolerance was 1e-8: once
 the shifts have settled the remaining steps are below 1e-7, and stopping at 1e-6 saves
 one iteration per warm sweep point and moves the postures by < 1e-7 rad. The result is a
 :class:`PosturePrediction`: failures, unreachable targets and violated constraints are
 reported in it, never raised.
 
 Warm start. A previous :class:`PosturePrediction` as ``start`` passes on its posture and
-its multiplier shifts (:attr:`PosturePrediction.multipliers`, plain data: the predictor
-keeps no state between predictions but its OSQP objects, which are reset). For a
-reachable task the warm prediction converges to the cold one's optimum (measured on the
-table sweep: within 5e-7 rad). For an unreachable task the shifts freeze where an update
-stops cutting the errors, which depends on the path: a warm and a cold prediction may
-settle at different compromises (measured: up to 1.6 rad apart for hands 1.6 m ahead),
+its multipliers (:attr:`PosturePrediction.multipliers`, plain data: the predictor keeps
+no state between predictions but its OSQP objects, which are reset); within the Newton
+radius of its targets it starts in the exact form. For a reachable task the warm
+prediction converges to the cold one's optimum (measured on the table sweep: within
+1.2e-7 rad; the weighted form alone, ``exact_targets=False``, gives the same postures).
+For an unreachable task the shifts freeze where an update stops cutting the errors,
+which depends on the path: a warm and a cold prediction may settle at different
+compromises (measured: up to 1.6 rad apart for hands 1.6 m ahead),
 both reported infeasible with their distances. Also tried, and left out: carrying the
 Levenberg-Marquardt ``λ`` over (the first step, undamped, overshoots along the flat
-directions: 9 iterations instead of 7) and warm-starting OSQP from the previous
-prediction's last QP (its first QP still needs ~175 ADMM iterations, no gain).
+directions: 9 iterations instead of 7, weighted form) and warm-starting OSQP from the
+previous prediction's last QP (its first QP still needs ~175 ADMM iterations, no gain).
 
-Speed (P50 man, one core, ``harsim-opt bench posture``, a noisy 2-core machine): a warm
-sweep point (table height moved by 1 cm) takes a median of 7 iterations, ~20 ms (18-27
-ms across runs): per iteration OSQP ~0.8 ms (update and solve), kinematics ~0.3 ms,
-terms ~0.2 ms, QP assembly ~0.2 ms. The iteration count is set by the multiplier phase:
-two or three steps to follow the moved target under the old shifts, then one iteration
-per shift update, each cutting the remaining target error by a factor of ~5-100 (about
-``1 + wσ``, ``σ`` the targets' compliance), from ~1e-4 m to below 1e-9 m. Cold table
-tasks take ~16 iterations, ~40 ms; crate lifts 18-28, ~60-80 ms.
+Speed (P50 man, one core, ``harsim-opt bench posture``, a noisy 2-core machine shared with
+other jobs): a warm sweep point (table height moved by 1 cm) takes a median of 3
+iterations (was 7 with the weighted form alone), ~8-11 ms CPU and 9-11 ms wall across
+runs (was 18-20 ms). The exact QPs have their own OSQP solver whose first attempt stops
+at 1e-3 before the polish (which is exact when the active set is right; at 1e-5 they
+took up to 3300 ADMM iterations: warm 12-14 ms, squat lift ~90 ms). Cold table tasks
+take ~11 iterations (was 16), ~35-45 ms; crate lifts 15-23 (was 18-28), ~55-85 ms.
 
 Determinism. Every prediction resets the OSQP state it uses (warm start, rho) and the
 adaptive-rho interval is fixed, so the same task, workplace and start give bit-identical
@@ -157,6 +196,11 @@ SLACK_GROUPS = ("feet", "balance", "rest", "penetration", "hamstrings")
 FOOT_POINTS = ("heel", "mtp", "toe")
 #: Weighted errors (per m) below which a point's second-order term is skipped.
 FORCE_FLOOR = 1e-6
+#: Penalty ``ρ`` of the exact form's equality rows per unit of their task weight (the
+#: feet: of the rest weight): any ρ large enough for Cholesky gives the same step; near
+#: ``ρ = 100`` per m² the exact QPs took the fewest ADMM iterations (on one degenerate QP:
+#: ρ = 10: ~600, 100: ~450, 300: ~750, 1000: ~800); 0.3 x 300 = 90.
+EXACT_GAIN = 0.3
 QP_SOLVERS = ("osqp", "cvxpy")
 
 
@@ -193,6 +237,9 @@ class Settings:
     max_translation_step: float = 0.15  # m: largest base translation per iteration
     merit_penalty: float = 1e6  # per m² (per rad²): ν of the watchdog's merit function
     second_order: bool = True  # add the task errors' curvature near the solution
+    exact_targets: bool = True  # targets as linearised equalities near the solution
+    exact_step: float = 1e-3  # rad (m): ... after a weighted step below this (or warm)
+    lm_exact: float = 1e-3  # λ on entering the exact form
     newton_radius: float = 0.1  # m (rad): ... once every task error is below this
     curvature_step: float = 1e-3  # rad (m): ... and kept after steps smaller than this
     # geometry of balance and contacts
@@ -206,6 +253,7 @@ class Settings:
     # OSQP
     eps: float = 1e-7  # absolute and relative tolerance (when the first polish fails)
     eps_fast: float = 1e-5  # tolerance of the first, polished attempt
+    eps_fast_exact: float = 1e-3  # ... in the exact form (its polish is exact)
     osqp_max_iter: int = 4000  # ADMM iterations per attempt (an unfinished step is used)
     polish: bool = True
     # model
@@ -242,7 +290,8 @@ class PosturePrediction:
     status : str
         ``converged``, ``max_iterations`` or ``qp_failed: <solver status>``.
     iterations : int
-        Gauss-Newton iterations (QPs solved).
+        Gauss-Newton iterations (QPs solved): at most ``Settings.max_iterations`` plus
+        those of an exact form that was abandoned.
     solve_time : float
         Wall time of the prediction, s.
     target_distance : dict
@@ -278,7 +327,8 @@ class PosturePrediction:
     notes : tuple of str
         Modelling notes (e.g. a free hand on the thigh gives no support).
     multipliers : dict
-        Converged multiplier shifts ``y`` per task term (per m or rad, times the weight):
+        Converged multipliers ``y`` per task term (the exact form's, or the weighted form's
+        shifts: the same at convergence) and, from the exact form, of the balance rows:
         passed on when the prediction is the ``start`` of the next one in a sweep.
     """
 
@@ -513,8 +563,10 @@ class _State:
     J_com: np.ndarray  # (3, n)
     kin: KinState
     J_lin_dof: np.ndarray  # (K, 3, N_DOF)
+    J_com_dof: np.ndarray  # (3, N_DOF): the body's centre of mass
     forces: np.ndarray | None = None  # weighted task errors at the points, set by terms()
     near: bool = False  # every task error within the Newton radius, set by terms()
+    balance_normals: np.ndarray | None = None  # (edges, 2), set by terms()
 
 
 class _Problem:
@@ -554,6 +606,7 @@ class _Problem:
         self.contact_forces = np.zeros((self.K, 3))
         self.deltas: dict[str, np.ndarray] = {}
         self.force_maps: dict[str, list] = {}
+        self.task_weights: dict[str, np.ndarray] = {}
 
         # structural dependency of each point (and of the centre of mass) on z
         nz = (rmap.S != 0).astype(float)
@@ -745,7 +798,8 @@ class _Problem:
         J_dof = kin.point_jacobians(ks, self.on, world)  # (K, 6, N_DOF)
         J = (J_dof.reshape(-1, S.shape[0]) @ S).reshape(self.K, 6, -1)  # one GEMM
         lin = J_dof[:, :3]
-        J_com = kin.com_jacobian(ks) @ S
+        J_com_dof = kin.com_jacobian(ks)
+        J_com = J_com_dof @ S
         com_body = ks.body_com
         com = com_body
         if self.res.hold is not None and self.res.hold[1] > 0:
@@ -755,7 +809,7 @@ class _Problem:
             J_obj = J[self.i_hold, :3].mean(axis=0)
             com = (M * com_body + m * c_obj) / (M + m)
             J_com = (M * J_com + m * J_obj) / (M + m)
-        return _State(q, frames, world, J, com_body, com, J_com, ks, lin)
+        return _State(q, frames, world, J, com_body, com, J_com, ks, lin, J_com_dof)
 
     def polygon(self, st: _State) -> np.ndarray:
         """Support polygon vertices (counter-clockwise), m."""
@@ -840,7 +894,10 @@ class _Problem:
     def _mask(self, i: int, rows: int) -> np.ndarray:
         return np.broadcast_to(self.dep[i], (rows, self.rmap.n))
 
-    def terms(self, z: np.ndarray, st: _State) -> QPTerms:
+    def terms(self, z: np.ndarray, st: _State, *, exact: bool = False) -> QPTerms:
+        """The QP terms linearised at ``z``: task terms as weighted costs with their
+        multiplier shifts or, ``exact``, as linearised equalities ``J dz = -e`` (hard
+        constraint blocks named as the costs, listed first)."""
         s, res, n = self.set, self.res, self.rmap.n
         costs: list[CostTerm] = []
         blocks: list[ConstraintBlock] = []
@@ -850,9 +907,11 @@ class _Problem:
             """A task term with its multiplier shift; ``at`` lists (point, B) with the
             force on the point ``B @ (w e)``."""
             w = np.broadcast_to(np.asarray(w, float), e.shape).copy()
-            e = e + self.shifts.get(name, 0.0) / w
+            if not exact:
+                e = e + self.shifts.get(name, 0.0) / w
             costs.append(CostTerm(name, J, e, w, mask))
             self.force_maps[name] = at
+            self.task_weights[name] = w
             for i, B in at:
                 forces[i] += B @ (w * e)
 
@@ -899,6 +958,7 @@ class _Problem:
         if self.poly_capacity:
             normals, corners, used = self.fixed_edges or _edges(self.polygon(st),
                                                                 self.poly_capacity)
+            st.balance_normals = normals
             G = normals @ st.J_com[:2]
             lower = s.balance_margin - np.einsum("ij,ij->i", normals, st.com[:2] - corners)
             lower[used:] = -np.inf
@@ -937,9 +997,36 @@ class _Problem:
         st.forces = forces
         st.near = not costs or max(float(np.max(np.abs(c.e))) for c in costs) \
             < s.newton_radius
+        if exact:
+            blocks = [ConstraintBlock(c.name, c.J, -c.e, -c.e, c.mask, None,
+                                      tuple(f"{c.name} [{k}]" for k in range(len(c.e))))
+                      for c in costs] + blocks
+            costs = []
         return QPTerms(self.rmap.names, z.copy(), self.z_ref, self.C,
                        np.full(n, s.damping), self.lower - z, self.upper - z, costs, blocks,
                        SLACK_GROUPS, s.slack_penalty, s.slack_quadratic).with_step(self.largest)
+
+    def task_names(self) -> list[str]:
+        """Names of the task terms (costs, or equality blocks in the exact form)."""
+        return list(self.force_maps)
+
+    def task_forces(self, y: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Forces ``(K, 3)`` at the body points of task multipliers ``y`` (per term)."""
+        forces = np.zeros((self.K, 3))
+        for name, at in self.force_maps.items():
+            v = y.get(name)
+            if v is not None:
+                for i, B in at:
+                    forces[i] += B @ v
+        return forces
+
+    def exact_error(self, terms: QPTerms) -> float:
+        """Largest task error of exact-form terms, m (rad)."""
+        out = 0.0
+        for b in terms.blocks:
+            if b.name in self.force_maps and b.lower.size:
+                out = max(out, float(np.max(np.abs(b.lower))))
+        return out
 
     def curvature(self, st: _State) -> np.ndarray | None:
         """The second-order curvature factor (Newton model) once every task error is
@@ -949,7 +1036,62 @@ class _Problem:
             return None
         return self._curvature(st, st.forces)
 
-    def _curvature(self, st: _State, forces: np.ndarray) -> np.ndarray:
+    def exact_penalties(self, terms: QPTerms) -> dict[str, np.ndarray]:
+        """Weights ``ρ`` per row of the exact form's equality blocks (tasks, feet): the
+        curvature ``Σ ρ GᵀG`` added to the Hessian changes no step (``G dz`` is fixed by
+        the equalities) but makes the Hessian positive definite wherever its part on
+        their null space is; it moves their multipliers by ``-ρ G dz``
+        (:meth:`exact_duals`). Inequalities get none: on an inactive row it would bend
+        the step and leave a spurious multiplier that decays only linearly."""
+        out = {}
+        for b in terms.blocks:
+            w = self.task_weights.get(b.name)
+            if w is None and b.name == "feet on floor":
+                w = np.full(len(b.lower), self.set.rest_weight)
+            if w is not None:
+                out[b.name] = EXACT_GAIN * w
+        return out
+
+    def exact_curvature(self, st: _State, terms: QPTerms, y: Mapping[str, np.ndarray],
+                        penalties: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Curvature factor of the exact form: the Lagrangian's Hessian (the multipliers
+        ``y`` of the tasks, the feet and balance as forces) plus the ``penalties``
+        (:meth:`exact_penalties`)."""
+        extra = np.zeros((self.rmap.n, self.rmap.n))
+        for b in terms.blocks:
+            rho = penalties.get(b.name)
+            if rho is not None:
+                extra += (b.G.T * rho) @ b.G
+        forces, com_force = self.task_forces(y), None
+        yb = y.get("balance")
+        if yb is not None and st.balance_normals is not None:
+            f = np.zeros(3)
+            f[:2] = yb @ st.balance_normals  # the balance rows' force at the centre of mass
+            com_force = f
+            if self.res.hold is not None and self.res.hold[1] > 0:
+                m, M = self.res.hold[1], self.kin.M
+                com_force = f * M / (M + m)
+                for i in self.i_hold:
+                    forces[i] += f * m / (M + m) / len(self.i_hold)
+        return self._curvature(st, forces, extra, com_force)
+
+    def exact_duals(self, terms: QPTerms, duals: Mapping[str, np.ndarray], dz: np.ndarray,
+                    penalties: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The multipliers of the exact form's task and balance rows with the penalties'
+        share ``ρ G dz`` put back (the feet's, likewise, become the contact forces)."""
+        out = {}
+        for b in terms.blocks:
+            if b.name in self.task_weights or b.name in ("feet on floor", "balance"):
+                v = np.asarray(duals.get(b.name, np.zeros(len(b.lower))), float)
+                rho = penalties.get(b.name)
+                out[b.name] = v if rho is None else v + rho * (b.G @ dz)
+        self.take_multipliers(out)
+        out.pop("feet on floor", None)
+        return out
+
+    def _curvature(self, st: _State, forces: np.ndarray,
+                   extra: np.ndarray | None = None,
+                   com_force: np.ndarray | None = None) -> np.ndarray:
         """Factor ``L`` of the positive semidefinite part of ``diag(C) + Sᵀ (Σ f_k·∇²p_k) S``
         with ``f_k`` the weighted errors acting at the body points (:mod:`.fastkin`) plus
         the multipliers of the feet equalities (the floor's reactions: the curvature of the
@@ -957,9 +1099,16 @@ class _Problem:
         forces = forces + self.contact_forces
         active = np.flatnonzero(np.linalg.norm(forces, axis=1) > FORCE_FLOOR)
         H = np.diag(self.C).astype(float)
+        if extra is not None:
+            H = H + extra
+        Hq = None
         if active.size:
             Hq = self.kin.force_hessian(st.kin, self.seg[active], st.J_lin_dof[active],
                                         forces[active])
+        if com_force is not None and np.any(com_force):
+            Hc = self.kin.com_hessian(st.kin, com_force, st.J_com_dof)
+            Hq = Hc if Hq is None else Hq + Hc
+        if Hq is not None:
             S = self.rmap.S
             H = H + S.T @ Hq @ S
         H = 0.5 * (H + H.T)
@@ -1131,6 +1280,8 @@ class PosturePredictor:
         s = self.settings
         self._osqp = OsqpSolver(eps=s.eps, eps_fast=s.eps_fast, max_iter=s.osqp_max_iter,
                                 polish=s.polish)
+        self._osqp_exact = OsqpSolver(eps=s.eps, eps_fast=s.eps_fast_exact,
+                                      max_iter=s.osqp_max_iter, polish=s.polish)
         self._maps: dict[tuple[str, str], ReducedMap] = {}
         self._patterns: dict = {}
         self._kin: Kinematics | None = None
@@ -1138,7 +1289,7 @@ class PosturePredictor:
     @property
     def solver_setups(self) -> int:
         """How many OSQP objects have been set up (one per problem structure)."""
-        return self._osqp.setups
+        return self._osqp.setups + self._osqp_exact.setups
 
     def reduced_map(self, neutral: str) -> ReducedMap:
         key = (neutral, self.settings.spread)
@@ -1165,39 +1316,46 @@ class PosturePredictor:
         return pat
 
     def build_qp(self, task: Task, workplace: Workplace | None = None, *, start=None,
-                 strategy=None, elastic: bool = False) -> QPProblem:
+                 strategy=None, elastic: bool = False, exact: bool = False) -> QPProblem:
         """The first QP of a prediction (at ``start``), without solving it; ``elastic``
-        gives its softened form."""
+        gives its softened form, ``exact`` the form with the targets as equalities (and
+        its curvature, with the multipliers of a :class:`PosturePrediction` ``start``)."""
         prob = self._problem(task, workplace, strategy)
         z = prob.start(start)
-        terms = prob.terms(z, prob.state(z))
+        st = prob.state(z)
+        terms = prob.terms(z, st, exact=exact)
+        if exact:
+            y = dict(start.multipliers) if isinstance(start, PosturePrediction) else {}
+            terms = replace(terms, curvature=prob.exact_curvature(
+                st, terms, y, prob.exact_penalties(terms)))
         mats = assemble(terms, elastic=elastic)
         return QPProblem(terms, mats, self._pattern(mats), z, prob.rmap.posture(z))
 
-    def _step(self, terms: QPTerms, reset: set, prob: _Problem | None = None
-              ) -> tuple[QPResult, bool]:
-        """Solve one step's QP: the hard form, and the elastic form if that is
-        infeasible. Returns the result and whether the elastic form was used; passes the
-        multipliers to ``prob``."""
+    def _step(self, terms: QPTerms, reset: set, prob: _Problem | None = None, *,
+              soften: bool = True) -> tuple[QPResult, bool]:
+        """Solve one step's QP: the hard form, and (``soften``) the elastic form if that
+        is infeasible. Returns the result and whether the elastic form was used; passes
+        the multipliers to ``prob``."""
         if self.settings.qp_solver == "cvxpy":
             res, elastic = solve_cvxpy(terms), False
-            if not res.solved and "infeasible" in res.status:
+            if soften and not res.solved and "infeasible" in res.status:
                 res, elastic = solve_cvxpy(terms, elastic=True), True
             if prob is not None and res.usable:
                 prob.take_multipliers(res.duals)
             return res, elastic
-        for elastic in (False, True):
+        osqp = self._osqp if soften else self._osqp_exact
+        for elastic in ((False, True) if soften else (False,)):
             mats = assemble(terms, elastic=elastic)
             pattern = self._pattern(mats)
             if pattern.key not in reset:  # first use in this prediction: forget history
-                self._osqp.reset(pattern)
+                osqp.reset(pattern)
                 reset.add(pattern.key)
-            res = self._osqp.solve(mats, pattern)
+            res = osqp.solve(mats, pattern)
             if res.usable or not res.infeasible:
                 if prob is not None and res.usable:
                     prob.take_multipliers(res.duals)
                 return res, elastic
-        return res, True
+        return res, soften
 
     def solve(self, task: Task, workplace: Workplace | None = None, *, start=None,
               strategy=None) -> PosturePrediction:
@@ -1208,35 +1366,105 @@ class PosturePredictor:
         s = self.settings
         prob = self._problem(task, workplace, strategy)
         z = prob.start(start)
+        y: dict[str, np.ndarray] = {}  # multipliers of the exact form (tasks, balance)
         if isinstance(start, PosturePrediction) and start.multipliers:
-            prob.shifts = {k: np.array(v, float) for k, v in start.multipliers.items()}
+            y = {k: np.array(v, float) for k, v in start.multipliers.items()}
+        prob.shifts = {k: v for k, v in y.items() if k != "balance"}
         statuses: list[str] = []
-        status, converged, n_elastic = "max_iterations", False, 0
+        status, converged, n_elastic, unfinished = "max_iterations", False, 0, 0
+        fallback = None  # why the exact form was left
         reset: set = set()
         nu = s.merit_penalty
         st = prob.state(z)
-        terms = prob.terms(z, st)
+        exact = False
+        if s.exact_targets and isinstance(start, PosturePrediction):
+            terms = prob.terms(z, st, exact=True)
+            exact = prob.exact_error(terms) < s.newton_radius  # warm, near its targets
+        if not exact:
+            terms = prob.terms(z, st)
         merit = _merit(terms, nu)
         lam = s.lm_start
-        curvature, size, shifted = None, np.inf, 0.0
-        for _ in range(s.max_iterations):
+        curvature, size, shifted, last = None, np.inf, 0.0, np.inf
+        # the weighted form's state where the exact form was entered
+        entry = (z, dict(prob.shifts), lam, size, len(statuses))
+        if exact:
+            lam = s.lm_exact
+        budget = s.max_iterations
+
+        def weighted(reason):
+            """Leave the exact form for good: back to where it was entered, and on in the
+            weighted form as if it had not been tried (with as many iterations more)."""
+            nonlocal exact, fallback, terms, merit, lam, curvature, z, st, size, budget
+            exact, fallback = False, reason
+            z, shifts, lam, size, k = entry
+            prob.shifts = dict(shifts)
+            budget += len(statuses) - k
+            st = prob.state(z)
+            terms = prob.terms(z, st)
+            merit, curvature = _merit(terms, nu), None
+
+        while len(statuses) < budget:
+            if (not exact and fallback is None and s.exact_targets
+                    and size < s.exact_step and prob.near(terms)):
+                exact = True  # the multiplier phase: the exact form from here
+                entry = (z, dict(prob.shifts), lam, size, len(statuses))
+                y = {c.name: c.w * c.e for c in terms.costs}
+                terms = prob.terms(z, st, exact=True)
+                merit, lam, last = _merit(terms, nu), s.lm_exact, np.inf
             damping = np.full(prob.rmap.n, lam + s.damping)
-            if not st.near:
-                curvature = None
-            elif curvature is None or not shifted or size >= s.curvature_step:
-                curvature = prob.curvature(st)  # kept through the multiplier phase
-            result, elastic = self._step(
-                replace(terms, curvature=curvature).with_step(prob.largest, damping), reset,
-                prob)
-            n_elastic += elastic
-            statuses.append(("elastic: " if elastic else "") + result.status)
+            elastic = False
+            if exact:
+                penalties = prob.exact_penalties(terms) if s.second_order else {}
+                curvature = (prob.exact_curvature(st, terms, y, penalties) if s.second_order
+                             else None)
+                result, _ = self._step(
+                    replace(terms, curvature=curvature).with_step(prob.largest, damping),
+                    reset, prob, soften=False)
+                if result.solved:
+                    y = prob.exact_duals(terms, result.duals, result.x[:prob.rmap.n],
+                                         penalties)
+                else:  # the targets cannot all be met at once (beyond reach, or in
+                    statuses.append("exact: " + result.status)  # conflict with limits)
+                    weighted(result.status)
+            if not exact:
+                if not st.near:
+                    curvature = None
+                elif curvature is None or not shifted or size >= s.curvature_step:
+                    curvature = prob.curvature(st)  # kept through the multiplier phase
+                result, elastic = self._step(
+                    replace(terms, curvature=curvature).with_step(prob.largest, damping),
+                    reset, prob)
+                n_elastic += elastic
+            statuses.append(("exact: " if exact else "elastic: " if elastic else "")
+                            + result.status)
             if not result.usable:
                 status = f"qp_failed: {result.status}"
                 break
+            unfinished += not result.solved
             dz = result.x[:prob.rmap.n]
             size = float(np.max(np.abs(dz)))
             z = prob.advance(z, dz)
             st = prob.state(z)
+            if exact:
+                before = prob.exact_error(terms)
+                terms = prob.terms(z, st, exact=True)
+                after = prob.exact_error(terms)
+                # converged: a step below the tolerance, or one whose successor (by the
+                # last contraction ratio) would be, with the targets met
+                if size < s.step_tolerance or (
+                        size < last < np.inf and size * size < s.step_tolerance * last
+                        and after < s.step_tolerance):
+                    status, converged = "converged", True
+                    break
+                if after > s.shift_progress * before and after > s.shift_tolerance:
+                    weighted("no progress")  # e.g. a target just beyond reach
+                    continue
+                last = size
+                merit_new = _merit(terms, nu)
+                lam = (min(4.0 * lam, s.lm_max) if merit_new > merit * (1 + 1e-12) + 1e-300
+                       else max(0.5 * lam, s.lm_min))
+                merit = merit_new
+                continue
             terms = prob.terms(z, st)
             shifted = 0.0
             if size < s.shift_step and prob.near(terms):
@@ -1253,12 +1481,16 @@ class PosturePredictor:
                 lam = (min(4.0 * lam, s.lm_max) if merit_new > merit * (1 + 1e-12) + 1e-300
                        else max(0.5 * lam, s.lm_min))
             merit = merit_new
+        multipliers = y if exact else prob.shifts
         rep = prob.report(z, st)
         supports, loads = prob.supports_and_loads(st)
         warnings = tuple(check_rom(self.skeleton, st.q))
         feasible = rep["ok"] and not status.startswith("qp_failed")
-        unfinished = sum(not x.startswith(("solved", "elastic: solved")) for x in statuses)
         notes = prob.res.notes
+        if fallback is not None:
+            notes += (f"the targets could not be met as linearised equalities ({fallback}): "
+                      "the weighted form with multiplier shifts took over from where the "
+                      "exact form was entered",)
         if n_elastic:
             notes += (f"{n_elastic} of {len(statuses)} steps needed the elastic (softened) QP: the "
                       "linearised constraints could not all be met",)
@@ -1275,7 +1507,7 @@ class PosturePredictor:
             supports=supports, loads=loads, feet_on_floor=prob.feet_on_floor,
             warnings=warnings, qp_status=tuple(statuses), neutral=prob.res.neutral,
             strategy=prob.res.strategy.name if prob.res.strategy else None,
-            notes=notes, multipliers={k: v.copy() for k, v in prob.shifts.items()})
+            notes=notes, multipliers={k: v.copy() for k, v in multipliers.items()})
 
 
 def predict_posture(skeleton: Skeleton, task: Task, workplace: Workplace | None = None, *,
@@ -1290,10 +1522,11 @@ def predict_posture(skeleton: Skeleton, task: Task, workplace: Workplace | None 
 
 def build_qp(skeleton: Skeleton, task: Task, workplace: Workplace | None = None, *,
              strategy=None, start=None, settings: Settings | None = None,
-             elastic: bool = False) -> QPProblem:
+             elastic: bool = False, exact: bool = False) -> QPProblem:
     """The first QP of a prediction, without solving it (:meth:`PosturePredictor.build_qp`)."""
     return PosturePredictor(skeleton, workplace, strategy=strategy,
-                            settings=settings).build_qp(task, start=start, elastic=elastic)
+                            settings=settings).build_qp(task, start=start, elastic=elastic,
+                                                        exact=exact)
 
 
 __all__ = ["DEFAULT_WEIGHTS", "HandTarget", "PosturePrediction", "PosturePredictor",
