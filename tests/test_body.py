@@ -20,6 +20,7 @@ from harsim_opt.body import (
     scapulohumeral_split,
     set_arm_elevation,
     set_spine_zones,
+    spine_angles,
     spread_zone,
 )
 from harsim_opt.body.dh import JointAxis, build_tree, forward
@@ -91,6 +92,18 @@ def test_neutral_postures_are_plausible(male):
         head_z = p.frames[0, SEGMENTS.index("head"), :3, 2]
         assert head_z[2] > 0.999  # head upright
     assert not check_rom(male, male.neutral["standing"])
+
+
+@pytest.mark.parametrize("kind, lumbar, thoracolumbar", [
+    ("standing", -50.5, 5.7),   # L1-S1 lordosis (Sci Rep 2022), T10-L2 (Nishida 2020)
+    ("sitting", None, 12.5),
+])
+def test_neutral_curves_sum_to_their_cited_values(male, kind, lumbar, thoracolumbar):
+    flexion = np.degrees(spine_angles(male.neutral[kind])[:, 0])  # LEVELS order
+    tl = [LEVELS.index(lv) for lv in ("T10/T11", "T11/T12", "T12/L1", "L1/L2")]
+    assert np.isclose(flexion[tl].sum(), thoracolumbar)
+    if lumbar is not None:
+        assert np.isclose(flexion[:5].sum(), lumbar)
 
 
 def random_postures(skeleton, n, seed):

@@ -80,7 +80,7 @@ def _check_standing(sk, r, extra_mass=0.0, extra_com=None):
         M = sk.mass.sum()
         com = (M * com + extra_mass * extra_com) / (M + extra_mass)
     np.testing.assert_allclose(com, r.centre_of_mass, atol=1e-5)
-    assert _inside_distance(com[:2], _hull(feet[:, :2])) >= MARGIN - 1e-6
+    assert _inside_distance(com[:2], _hull(feet[:, :2])) >= MARGIN - 1e-5  # 10 um: QP accuracy
 
 
 def test_reachable_target_is_met_within_a_millimetre(sk):

@@ -81,9 +81,8 @@ def _neutral_flexion(lumbar, thoracolumbar, thoracic, cervical) -> np.ndarray:
     """Per-joint flexion (VERTEBRAE order: the joint below each vertebra) from zone values."""
     out = np.zeros(len(VERTEBRAE))
     out[0:5] = lumbar  # L5/S1 ... L1/L2
-    out[5] = thoracolumbar  # T12/L1
-    out[6:16] = thoracic  # T11/T12 ... T2/T3
-    out[16] = thoracic  # T1/T2
+    out[5:8] = thoracolumbar  # T12/L1, T11/T12, T10/T11
+    out[8:17] = thoracic  # T9/T10 ... T1/T2
     out[17] = 0.0  # C7/T1
     out[18:23] = cervical  # C6/C7 ... C2/C3
     out[23] = 0.0  # C1/C2
@@ -98,9 +97,10 @@ _LUMBAR_STANDING = -np.array([21.6, 12.7, 9.1, 5.9, 1.2])
 #: Thoracic kyphosis T5-T12 24.1 deg standing, 22.8 deg seated over 7 joints; cervical
 #: lordosis C2-C7 4.7 deg standing, -0.5 deg seated, over 5 joints; thoracolumbar kyphosis
 #: T10-L2 5.7 deg standing, 12.5 deg seated (Nishida et al. 2020 via VIVA+ docs, V3).
-#: The thoracic value is spread uniformly over all eleven thoracic joints, giving a T1-T12
-#: kyphosis of about 40 deg (textbook typical value, U). T12/L1 takes the thoracolumbar
-#: kyphosis less the L1/L2 lordosis, over the three joints T10/T11 ... T12/L1.
+#: The thoracolumbar kyphosis less the L1/L2 lordosis is spread over the three joints
+#: T10/T11 ... T12/L1, so that T10-L2 sums to the cited value; the thoracic per-joint
+#: value (T5-T12 over 7 joints) is used at the nine joints T1/T2 ... T9/T10, giving a
+#: T1-T12 kyphosis of about 38 deg standing (textbook typical value about 40 deg, U).
 _KYPHOSIS_STANDING = 24.1 / 7
 _KYPHOSIS_SEATED = 22.8 / 7
 _TL_STANDING = (5.7 - _LUMBAR_STANDING[-1]) / 3
