@@ -10,16 +10,14 @@ STUDY = Path(__file__).parents[1] / "studies" / "workstation_height.toml"
 
 
 def test_best_height_rises_with_stature(tmp_path, capsys):
-    """The example's reduced run, with a third person between its smallest and tallest,
-    the lower bound at 0.60 m (the example's 0.70 m lies above the P5 woman's best, which
-    would sit on the bound and say nothing about the trend) and a pre-scan of 9 points
-    (the objective has several basins; 5 points miss her low one)."""
+    """The example's reduced run, with a third person between its smallest and tallest
+    and a pre-scan of 9 points (the objective has several basins; coarser scans can miss
+    the smallest woman's low one)."""
     text = STUDY.read_text().replace('people = ["female P5", "male P95"]',
                                      'people = ["female P5", "female P95", "male P95"]')
-    text = text.replace("[variables.table_height]\nmin = 0.7\n",
-                        "[variables.table_height]\nmin = 0.6\n")
-    text = text.replace("points = 4\nprescan = 5\n", "points = 4\nprescan = 9\n")
-    assert "female P95" in text and "min = 0.6\n" in text and "prescan = 9\n" in text
+    text = text.replace("points = 4\nprescan = 7\n", "points = 4\nprescan = 9\n")
+    assert "female P95" in text and "[variables.table_height]\nmin = 0.6\n" in text
+    assert "prescan = 9\n" in text
     study = tmp_path / "workstation_height.toml"
     study.write_text(text)
     result = run_study(load_study(study), reduced=True, executor="local",
