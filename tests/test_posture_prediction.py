@@ -383,3 +383,21 @@ def test_rest_on_unknown_part_raises(sk):
 
     with pytest.raises(InputError):
         predict_posture(sk, Task(rests=(Rest("tail", "floor.top"),)))
+
+
+def test_table_heights_2mm_apart_give_neighbouring_optima():
+    """The standing-workstation task (hands 6 cm above the top, fingertips clear of it)
+    for the P95 man near 0.79 m, where his hanging hands just reach: cold predictions of
+    heights 2 mm apart end at nearly equal values of the prediction's own objective (its
+    sensitivity to the target height is the vertical multiplier, ~10 per m: 0.02 per
+    2 mm). The seeded start used to end in a bent-elbow, flexed-trunk posture at 0.7918 m
+    (merit ~0.5 against 0.13 at 0.7934 m; its peak IDP 1.28 against 0.67 MPa)."""
+    sk = build_skeleton(Subject.from_percentiles("male", 95, 50))
+    merits = []
+    for h in (0.7900, 0.7918, 0.7934):
+        wp = Workplace(table=Table(height=h, depth=0.8, width=1.2, position=[0.20, 0.0]))
+        task = Task(targets=[HandTarget("grip_l", (0.35, 0.12, h + 0.06)),
+                             HandTarget("grip_r", (0.35, -0.12, h + 0.06))])
+        merits.append(PosturePredictor(sk, wp).solve(task).merit)
+    assert np.all(np.isfinite(merits))
+    assert np.max(np.abs(np.diff(merits))) < 0.05, merits

@@ -330,6 +330,9 @@ class PosturePrediction:
         Converged multipliers ``y`` per task term (the exact form's, or the weighted form's
         shifts: the same at convergence) and, from the exact form, of the balance rows:
         passed on when the prediction is the ``start`` of the next one in a sweep.
+    merit : float
+        The prediction's own objective at ``q``: discomfort plus weighted task errors
+        (without shifts) plus ``½ ν |violations|²`` (the watchdog's merit function).
     """
 
     q: np.ndarray
@@ -356,6 +359,7 @@ class PosturePrediction:
     strategy: str | None
     notes: tuple[str, ...] = ()
     multipliers: dict = field(default_factory=dict)
+    merit: float = np.nan
 
     def evaluator_inputs(self) -> dict:
         """Keyword arguments for :func:`harsim_opt.evaluate.evaluate`: ``loads``,
@@ -709,12 +713,13 @@ class _Problem:
             self.z_ref[iz["base_y"]] += s * bx + c * by + y0 - by
             self.z_ref[iz["base_yaw"]] += yaw
 
-    def start(self, start) -> np.ndarray:
-        """Reduced start variables: the placed neutral, or a given posture, clipped into
-        the ranges of motion (strategy bounds are approached step by step)."""
+    def start(self, start, seed: bool = True) -> np.ndarray:
+        """Reduced start variables: the placed neutral (``seed``: its arms pointed at their
+        targets), or a given posture, clipped into the ranges of motion (strategy bounds
+        are approached step by step)."""
         if start is None:
             z = self.z_ref.copy()
-            if self.set.seed_arms:
+            if self.set.seed_arms and seed:
                 z = self._seed_arms(z)
         elif isinstance(start, PosturePrediction):
             z = self.rmap.reduce(start.q)
@@ -1005,6 +1010,15 @@ class _Problem:
         return QPTerms(self.rmap.names, z.copy(), self.z_ref, self.C,
                        np.full(n, s.damping), self.lower - z, self.upper - z, costs, blocks,
                        SLACK_GROUPS, s.slack_penalty, s.slack_quadratic).with_step(self.largest)
+
+    def merit(self, z: np.ndarray, st: _State) -> float:
+        """The prediction's own objective at ``z``: discomfort, weighted task errors
+        (without shifts) and the penalty of the constraint violations (:func:`_merit`)."""
+        shifts, self.shifts = self.shifts, {}
+        try:
+            return _merit(self.terms(z, st), self.set.merit_penalty)
+        finally:
+            self.shifts = shifts
 
     def task_names(self) -> list[str]:
         """Names of the task terms (costs, or equality blocks in the exact form)."""
@@ -1361,11 +1375,26 @@ class PosturePredictor:
               strategy=None) -> PosturePrediction:
         """Predict the posture for ``task`` in ``workplace`` (default: the predictor's),
         starting from ``start`` (a posture ``(N_DOF,)`` or a previous
-        :class:`PosturePrediction`; default: the placed neutral)."""
+        :class:`PosturePrediction`; default: the placed neutral, arms seeded). A cold
+        prediction that does not converge is repeated from the unseeded neutral and the
+        one with the lower :attr:`PosturePrediction.merit` is kept."""
+        t0 = time.perf_counter()
+        pred = self._solve(task, workplace, start, strategy, seed=True)
+        if start is None and self.settings.seed_arms and not pred.converged:
+            other = self._solve(task, workplace, None, strategy, seed=False)
+            if other.merit < pred.merit:
+                pred = replace(other, notes=other.notes + (
+                    f"restarted with hanging arms: the seeded start did not converge "
+                    f"(merit {pred.merit:.4g}, here {other.merit:.4g})",))
+        return replace(pred, solve_time=time.perf_counter() - t0)
+
+    def _solve(self, task: Task, workplace, start, strategy, *, seed: bool
+               ) -> PosturePrediction:
+        """One prediction from ``start`` (``seed``: a cold start's arms seeded)."""
         t0 = time.perf_counter()
         s = self.settings
         prob = self._problem(task, workplace, strategy)
-        z = prob.start(start)
+        z = prob.start(start, seed)
         y: dict[str, np.ndarray] = {}  # multipliers of the exact form (tasks, balance)
         if isinstance(start, PosturePrediction) and start.multipliers:
             y = {k: np.array(v, float) for k, v in start.multipliers.items()}
@@ -1443,6 +1472,7 @@ class PosturePredictor:
             unfinished += not result.solved
             dz = result.x[:prob.rmap.n]
             size = float(np.max(np.abs(dz)))
+            back = (z, st, terms)
             z = prob.advance(z, dz)
             st = prob.state(z)
             if exact:
@@ -1467,6 +1497,10 @@ class PosturePredictor:
                 continue
             terms = prob.terms(z, st)
             shifted = 0.0
+            if size >= s.shift_step and _merit(terms, nu) > merit * (1 + 1e-12) + 1e-300:
+                z, st, terms = back  # a large step that made things worse: retried from
+                lam = min(4.0 * lam, s.lm_max)  # where it started, damped more
+                continue
             if size < s.shift_step and prob.near(terms):
                 shifted = prob.update_shifts(terms)
                 if shifted > 0.0:
@@ -1507,7 +1541,8 @@ class PosturePredictor:
             supports=supports, loads=loads, feet_on_floor=prob.feet_on_floor,
             warnings=warnings, qp_status=tuple(statuses), neutral=prob.res.neutral,
             strategy=prob.res.strategy.name if prob.res.strategy else None,
-            notes=notes, multipliers={k: v.copy() for k, v in multipliers.items()})
+            notes=notes, multipliers={k: v.copy() for k, v in multipliers.items()},
+            merit=prob.merit(z, st))
 
 
 def predict_posture(skeleton: Skeleton, task: Task, workplace: Workplace | None = None, *,
