@@ -313,6 +313,14 @@ def test_missing_file_through_cli(tmp_path, capsys):
     assert "nope.toml" in capsys.readouterr().err
 
 
+def test_study_file_that_is_not_utf8(tmp_path, capsys):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes("name = 'H\u00f6he'\n".encode("latin-1"))
+    rc = cli(["run", str(path), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "latin1.toml" in err and "UTF-8" in err and "Traceback" not in err
+
+
 def test_bad_cli_options(tmp_path, capsys):
     path = write(tmp_path, GOOD)
     assert cli(["run", str(path), "--executor", "cloud", "--quiet",

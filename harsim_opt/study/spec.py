@@ -100,6 +100,7 @@ from ..constants import NIOSH_COMPRESSION_DESIGN
 from ..errors import HarsimError, InputError
 from ..evaluate import DISC_LEVELS
 from ..names import ARM_JOINTS, JOINTS, LEG_JOINTS, LEVELS
+from ..scenario import read_text
 from . import expr
 from .locate import KeyLocator
 
@@ -641,7 +642,7 @@ def load_study(path: str | Path) -> Study:
         There is no such file.
     """
     path = Path(path)
-    return parse_study(path.read_text(encoding="utf-8"), str(path), default_name=path.stem)
+    return parse_study(read_text(path), str(path), default_name=path.stem)
 
 
 def parse_study(text: str, source: str = "<study>", *, default_name: str = "study") -> Study:
