@@ -57,3 +57,14 @@ def test_validate_command_json(capsys, tmp_path):
     assert {"case", "activity", "predicted_MPa", "measured_MPa", "harsim_MPa"} <= set(
         data["cases"][0])
     assert data["cases"][0]["harsim_MPa"] == 0.46 and data["cases"][0]["measured_MPa"] == 0.48
+
+
+def test_predictions_keep_the_in_vivo_ordering(result):
+    """Wilke's ordering of the activities, which any sound model must keep, and a floor
+    under the correlation (0.89 today) against regressions."""
+    p = result.cases.set_index("case")["pred_harsim_MPa"]
+    assert p[5] > p[3] > p[1]  # lifting with a round back > crate at the chest > standing
+    assert p[2] > p[3]         # the crate 60 cm away > the crate close to the body
+    assert p[6] > p[1]         # carrying two crates > standing
+    assert p[8] > p[7]         # sitting bent forward > sitting upright
+    assert result.metrics["harsim"]["r"] > 0.8
