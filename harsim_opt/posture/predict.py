@@ -128,6 +128,21 @@ postures from a fresh :class:`PosturePredictor` (and :func:`predict_posture`). A
 predictor agrees to rounding (~1e-15 rad): OSQP keeps the data scaling of a structure's
 first problem.
 
+Restart. A cold start points the arms at their targets (``Settings.seed_arms``). For the
+P95 man at a table near his hanging-hand height (0.79 m) that start leads to a second,
+worse local solution (elbows bent 36-41 deg, trunk flexed: discomfort 0.5-0.6 against
+0.14-0.18 with straight arms, peak IDP 1.2-1.5 against 0.66 MPa) where the watchdog
+cycles with period 3 (λ 0.2 -> 0.8 -> 0.4, steps 0.07-0.14 rad, fingertips dipping
+2-7 mm into the top) until ``max_iterations``, landing in a different phase for tables
+2 mm apart: the study objective jumped from 0.665 to 1.28 MPa. So a cold prediction that
+does not converge is repeated from the placed neutral with hanging arms, and in that run
+a large step (at least ``shift_step``) that raises the merit is undone and ``λ`` raised,
+so the merit only falls and no cycle forms; the prediction with the lower
+:attr:`PosturePrediction.merit` (its own objective) is kept, with a note. Rejecting such
+steps in every run instead made one stoop lift of the handling-strategies example miss
+its target by more than 2 cm and cost 4 iterations per cold table task, so the first run
+is as before.
+
 The method is local: a hand that starts below a table top and must reach above it slides
 along the nearest face and may stay blocked there (reported as infeasible).
 """
@@ -1376,8 +1391,9 @@ class PosturePredictor:
         """Predict the posture for ``task`` in ``workplace`` (default: the predictor's),
         starting from ``start`` (a posture ``(N_DOF,)`` or a previous
         :class:`PosturePrediction`; default: the placed neutral, arms seeded). A cold
-        prediction that does not converge is repeated from the unseeded neutral and the
-        one with the lower :attr:`PosturePrediction.merit` is kept."""
+        prediction that does not converge is repeated from the unseeded neutral with
+        merit-raising steps rejected, and the one with the lower
+        :attr:`PosturePrediction.merit` is kept (module docstring, "Restart")."""
         t0 = time.perf_counter()
         pred = self._solve(task, workplace, start, strategy, seed=True)
         if start is None and self.settings.seed_arms and not pred.converged:
@@ -1390,7 +1406,8 @@ class PosturePredictor:
 
     def _solve(self, task: Task, workplace, start, strategy, *, seed: bool
                ) -> PosturePrediction:
-        """One prediction from ``start`` (``seed``: a cold start's arms seeded)."""
+        """One prediction from ``start``; ``seed``: a cold start's arms are seeded, and
+        merit-raising large steps are kept (``False``: the restart, which rejects them)."""
         t0 = time.perf_counter()
         s = self.settings
         prob = self._problem(task, workplace, strategy)
@@ -1497,7 +1514,8 @@ class PosturePredictor:
                 continue
             terms = prob.terms(z, st)
             shifted = 0.0
-            if size >= s.shift_step and _merit(terms, nu) > merit * (1 + 1e-12) + 1e-300:
+            if (not seed and size >= s.shift_step
+                    and _merit(terms, nu) > merit * (1 + 1e-12) + 1e-300):
                 z, st, terms = back  # a large step that made things worse: retried from
                 lam = min(4.0 * lam, s.lm_max)  # where it started, damped more
                 continue
