@@ -25,3 +25,8 @@ DYNAMIC_FACTOR = 1.2
 #: NIOSH back compression limits, N (Waters et al. 1993): design and upper limit.
 NIOSH_COMPRESSION_DESIGN = 3400.0
 NIOSH_COMPRESSION_UPPER = 6400.0
+
+#: A design whose peak IDP is within this fraction of a person's best counts as near-best
+#: in study reports: differences this small are below what the model resolves (its
+#: validation errors are tenths of a MPa).
+NEAR_BEST = 0.02

@@ -367,3 +367,19 @@ def test_format_docstring_example_parses():
     assert s.objective.percentile == 90 and s.method.kind == "optimize"
     assert {"female P5", "male P95", "male P50 mass P75", "operator A"} <= {
         p.label for p in s.population}
+
+
+def test_near_best_walks_out_from_the_best_until_a_point_is_worse():
+    import pandas as pd
+
+    from harsim_opt.study.results import near_best
+
+    h = [0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2]
+    mpa = [0.90, 0.700, 0.612, 0.600, 0.611, 0.80, 0.605]  # 1.2 is near-best but apart
+    rows = pd.DataFrame({"table_height": h, "objective_MPa": mpa,
+                         "feasible": [True] * 6 + [True]})
+    assert near_best(rows, "table_height") == (0.8, 1.0)  # within 2 % of 0.600
+    rows.loc[2, "feasible"] = False  # an infeasible neighbour ends the interval
+    assert near_best(rows, "table_height") == (0.9, 1.0)
+    rows["feasible"] = False
+    assert near_best(rows, "table_height") is None

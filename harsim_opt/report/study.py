@@ -14,6 +14,7 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
+from ..constants import NEAR_BEST
 from ..names import LEVELS
 from . import guidance
 from .page import Heading, Paragraph, Table, build_page
@@ -112,6 +113,10 @@ def summary(result) -> list[str]:
             text = (f"{e['label']}: standing elbow height {elbow * 100:.0f} cm, guidance "
                     f"{ranges}; own best {display(v, e['best'][v.name])} "
                     f"({_band_text(v, e['best'][v.name], elbow)})")
+            if e["near_best"] is not None and e["near_best"][0] < e["near_best"][1]:
+                lo, hi = e["near_best"]
+                text += (f", within {100 * NEAR_BEST:.0f} % of it from {display(v, lo)} to "
+                         f"{display(v, hi)} (evaluated points)")
             if result.best:
                 text += (f"; common design {display(v, result.best[v.name])} "
                          f"({_band_text(v, result.best[v.name], elbow)})")

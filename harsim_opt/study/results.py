@@ -49,6 +49,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..constants import NEAR_BEST
 from ..names import LEVELS
 from ..report.io import atomic_target
 
@@ -206,13 +207,36 @@ def best_common(designs: pd.DataFrame, study) -> dict | None:
     return out
 
 
+def near_best(rows: pd.DataFrame, name: str, tolerance: float = NEAR_BEST
+              ) -> tuple[float, float] | None:
+    """The interval of ``name`` around a person's best over which the evaluated feasible
+    designs stay within ``tolerance`` of the best objective (the evaluated points next to
+    the best, walking out until one is worse or infeasible); None without a feasible row.
+    Its ends are only as fine as the evaluated points."""
+    ok = rows.assign(good=rows["feasible"] & np.isfinite(rows["objective_MPa"].astype(float)))
+    ok = ok.sort_values(name).reset_index(drop=True)
+    if not ok["good"].any():
+        return None
+    value = ok["objective_MPa"].astype(float).where(ok["good"], np.inf).to_numpy()
+    k = int(np.argmin(value))
+    inside = value <= value[k] * (1.0 + tolerance)
+    lo = hi = k
+    while lo > 0 and inside[lo - 1]:
+        lo -= 1
+    while hi < len(value) - 1 and inside[hi + 1]:
+        hi += 1
+    return float(ok[name].iloc[lo]), float(ok[name].iloc[hi])
+
+
 def per_person(table: pd.DataFrame, study, best: Mapping | None) -> list[dict]:
     """Every person's own best design (what an adjustable workstation should reach).
 
     Each entry: ``label, sex, stature_percentile, mass_percentile, age_group, stature_m,
     mass_kg, elbow_height_m, best {variable: value}, objective_MPa, peak_level,
-    at_common_MPa`` (the person's objective at the best common design),
-    ``n_evaluated, n_feasible, n_failed``.
+    at_common_MPa`` (the person's objective at the best common design), ``near_best``
+    (for a study of one continuous variable: the interval within :data:`NEAR_BEST` of
+    the person's best, :func:`near_best`; else None), ``n_evaluated, n_feasible,
+    n_failed``.
     """
     names = list(study.names)
     out = []
@@ -224,7 +248,7 @@ def per_person(table: pd.DataFrame, study, best: Mapping | None) -> list[dict]:
                  "elbow_height_m": (float(rows["elbow_height_m"].iloc[0]) if len(rows)
                                     else None),
                  "best": None, "objective_MPa": None, "peak_level": None,
-                 "at_common_MPa": None, "n_evaluated": int(len(rows)),
+                 "at_common_MPa": None, "near_best": None, "n_evaluated": int(len(rows)),
                  "n_feasible": int(rows["feasible"].sum()),
                  "n_failed": int(rows["failed"].sum())}
         row = _best_row(rows)
@@ -232,6 +256,8 @@ def per_person(table: pd.DataFrame, study, best: Mapping | None) -> list[dict]:
             entry["best"] = {n: _plain(row[n]) for n in names}
             entry["objective_MPa"] = float(row["objective_MPa"])
             entry["peak_level"] = str(row["peak_level"])
+            if len(names) == 1 and study.variables[0].kind == "continuous":
+                entry["near_best"] = near_best(rows, names[0])
         if best is not None and len(rows):
             key = tuple(canonical(best[n]) for n in names)
             hit = rows[[tuple(canonical(x) for x in r) == key
@@ -397,7 +423,10 @@ class StudyResult:
                             "elbow_height_m": e["elbow_height_m"],
                             "best": e["best"] or {}, "objective_MPa": e["objective_MPa"],
                             "peak_level": e["peak_level"],
-                            "at_common_MPa": e["at_common_MPa"]} for e in self.per_person],
+                            "at_common_MPa": e["at_common_MPa"],
+                            "near_best": (None if e["near_best"] is None
+                                          else list(e["near_best"]))}
+                           for e in self.per_person],
             "sensitivity": _records(self.sensitivity),
             "ranking": (None if self.ranking is None else _records(
                 self.ranking[["rank", "alternative", "objective_MPa", "feasible"]])),
