@@ -51,9 +51,9 @@ Design choices, each forced by a measurement on the lifting and table tasks:
   iterations for 5 cm steps instead of 3). Infeasible exact QPs (a target beyond reach,
   or in conflict with a limit or balance), or exact steps that do not halve the target
   error, hand over to the weighted form for the rest of the prediction, restarted where
-  the exact form was entered (posture and shifts) with as many iterations more: such tasks
-  follow the weighted path and end as they did before the exact form, reported infeasible with their distances
-  (continuing from the exact form's last posture with its multipliers as shifts settled
+  the exact form was entered (posture and shifts) with as many iterations more: such
+  tasks follow the weighted path and end as they did before the exact form, reported
+  infeasible with their distances (continuing from the exact form's last posture with its multipliers as shifts settled
   at worse compromises: 3.2 cm instead of 6.7 mm for a P95 man at a low table).
   The exact QPs are harder for ADMM than the lifted weighted ones (on one degenerate QP
   ~450-1700 ADMM iterations to 1e-5, weighted 75-275), hence their looser first
