@@ -53,8 +53,9 @@ Design choices, each forced by a measurement on the lifting and table tasks:
   error, hand over to the weighted form for the rest of the prediction, restarted where
   the exact form was entered (posture and shifts) with as many iterations more: such
   tasks follow the weighted path and end as they did before the exact form, reported
-  infeasible with their distances (continuing from the exact form's last posture with its multipliers as shifts settled
-  at worse compromises: 3.2 cm instead of 6.7 mm for a P95 man at a low table).
+  infeasible with their distances (continuing from the exact form's last posture with
+  its multipliers as shifts settled at worse compromises: 3.2 cm instead of 6.7 mm for a
+  P95 man at a low table).
   The exact QPs are harder for ADMM than the lifted weighted ones (on one degenerate QP
   ~450-1700 ADMM iterations to 1e-5, weighted 75-275), hence their looser first
   tolerance (below). Clarabel solved the same QPs robustly in 7-8 interior-point
