@@ -9,6 +9,7 @@ import textwrap
 import pandas as pd
 import plotly.graph_objects as go
 import pytest
+from test_study import ARMS, LUMBAR  # same folder: the explicit-angle test template
 
 from harsim_opt.report import (
     BANDS,
@@ -22,11 +23,6 @@ from harsim_opt.report import (
     write_atomic,
 )
 from harsim_opt.study import parse_study, run_study
-
-#: Explicit angles from the table height and the person's elbow height (a test device;
-#: LUMBAR lacks its closing quote so that a term can be appended in the template).
-LUMBAR = '"max(0, (${person.elbow_height} - 0.05 - ${table_height}) * 150)'
-ARMS = '"max(0, (${table_height} - ${person.elbow_height} + 0.25) * 250)"'
 
 STUDY = textwrap.dedent("""\
     [study]

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from test_study import cli  # noqa: E402  (same folder)
+from test_study import ARMS, LUMBAR, cli  # noqa: E402  (same folder)
 
 from harsim_opt.study import derive, parse_study, read_table, run_study, sweep_designs
 from harsim_opt.study import results as results_module
@@ -25,12 +25,6 @@ from harsim_opt.study.results import aggregate, case_id, design_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: The lumbar spine flexes when the table is below elbow height less 5 cm; the arms rise
-#: when it is above elbow height less 25 cm: an interior optimum per person.
-#: Explicit angles from the table height and the person's elbow height (a test device;
-#: LUMBAR lacks its closing quote so that a term can be appended in the template).
-LUMBAR = '"max(0, (${person.elbow_height} - 0.05 - ${table_height}) * 150)'
-ARMS = '"max(0, (${table_height} - ${person.elbow_height} + 0.25) * 250)"'
 
 TABLE = textwrap.dedent("""\
     [study]
