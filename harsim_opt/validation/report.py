@@ -14,8 +14,13 @@ def format_validation(result) -> str:
              f"{'case':>4}  {'activity':<58}{'pred.':>7}{'meas.':>7}{'HARSIM':>8}{'error':>8}"]
     for r in result.cases.itertuples():
         pred = getattr(r, f"pred_{m}_MPa")
+        mark = " *" if r.warnings else ""
         lines.append(f"{r.case:>4}  {r.activity[:57]:<58}{pred:7.2f}{r.measured_MPa:7.2f}"
-                     f"{r.harsim_MPa:8.2f}{pred - r.measured_MPa:8.2f}")
+                     f"{r.harsim_MPa:8.2f}{pred - r.measured_MPa:8.2f}{mark}")
+    warned = [r for r in result.cases.itertuples() if r.warnings]
+    if warned:
+        lines += ["", "* warnings (the prediction or the loads to read with care):"]
+        lines += [f"  case {r.case}: {r.warnings}" for r in warned]
     lines += ["", f"{'model':<16}{'MAE':>8}{'RMSE':>8}{'r':>8}   (MPa, against measured)"]
     for name, v in result.metrics.items():
         lines.append(f"{name:<16}{v['mae_MPa']:8.3f}{v['rmse_MPa']:8.3f}{v['r']:8.3f}")
