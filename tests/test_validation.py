@@ -68,3 +68,14 @@ def test_predictions_keep_the_in_vivo_ordering(result):
     assert p[6] > p[1]         # carrying two crates > standing
     assert p[8] > p[7]         # sitting bent forward > sitting upright
     assert result.metrics["harsim"]["r"] > 0.8
+
+
+def test_text_table_marks_the_cases_with_warnings(result):
+    from harsim_opt.validation.report import format_validation
+
+    lines = format_validation(result).splitlines()
+    for r in result.cases.itertuples():
+        row = next(ln for ln in lines if ln.startswith(f"{r.case:>4}  "))
+        assert row.endswith(" *") == bool(r.warnings)
+        if r.warnings:
+            assert any(ln.startswith(f"  case {r.case}: ") for ln in lines)
