@@ -97,6 +97,9 @@ for _side, _nodes in (("l", (0, 1, 2, 3)), ("r", (8, 7, 6, 5))):
 _LIMB_RADIUS = 0.02
 _LIMB_E = 1.0e9
 _ARM_ITERATIONS = 4
+#: How far (m) the floor's centre of pressure may lie outside the contact area before a
+#: balance warning (rounding of the support reactions).
+_COP_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -418,35 +421,58 @@ def _equilibrium_residual(everything: Wrenches) -> np.ndarray:
     return (np.linalg.norm(force, axis=-1) + np.linalg.norm(moment, axis=-1)) / scale
 
 
-def _balance_warnings(sk, p, results) -> list[str]:
-    """Warnings where a floor support under a foot does what a floor cannot: pull the foot
-    down, or hold it with its centre of pressure outside the sole (heel-toe, foot
-    breadth): the posture is then not balanced on its feet."""
+def _balance_warnings(sk, p, results) -> list[PostureWarning]:
+    """Warnings where the floor and the seat would have to do what they cannot: pull the
+    body down, or push with the centre of pressure of their combined reaction outside
+    their contact area (the convex hull of the soles, heel-toe by foot breadth, and of the
+    seat contact points that carry load). The combined reaction is what statics fixes
+    once the other supports have theirs; how two rigid floor clamps share it between the
+    feet is a stiffness artefact, so single feet are not judged."""
     from .anthropometry import dimensions
+    from .posture.polygon import convex_hull
 
+    feet = [r for r in results if r.label.startswith("floor under")]
+    seat = [r for r in results if r.kind == "contact" and r not in feet
+            and LOWER_BODY[SEGMENTS.index(r.segment)]]
+    base = feet + seat
+    if not base:
+        return []
     breadth = dimensions(sk.subject).foot_breadth
-    out = []
-    for r in results:
-        if not r.label.startswith("floor under"):
-            continue
+    fz = sum(r.force[:, 2] for r in base)
+    moment = sum(r.moment + np.cross(r.point, r.force) for r in base)  # about the origin
+    corners = []
+    for r in feet:
         side = r.segment[-1]
-        heel, toe = landmark(sk, p, f"heel_{side}"), landmark(sk, p, f"toe_{side}")
-        fz = r.force[:, 2]
-        safe = np.where(np.abs(fz) > 1e-9, fz, 1.0)
-        cop = r.point[:, :2] + np.stack([-r.moment[:, 1], r.moment[:, 0]], axis=-1) / safe[:, None]
-        axis = toe[:, :2] - heel[:, :2]
-        length = np.linalg.norm(axis, axis=-1)
-        u = axis / length[:, None]
-        rel = cop - heel[:, :2]
-        along = np.einsum("ni,ni->n", rel, u)
-        across = rel[:, 0] * u[:, 1] - rel[:, 1] * u[:, 0]
-        for n in range(p.n):
-            if fz[n] < 0.0:
-                out.append(PostureWarning(f"{r.label} pulls the foot down ({fz[n]:.0f} N): "
-                                          "the posture is not balanced", n))
-            elif along[n] < 0 or along[n] > length[n] or abs(across[n]) > breadth / 2:
-                out.append(PostureWarning(
-                    f"{r.label}: centre of pressure outside the sole ({100 * along[n]:.0f} cm "
-                    f"from the heel along the foot, {100 * across[n]:.0f} cm across): the "
-                    "posture is not balanced", n))
+        heel, toe = landmark(sk, p, f"heel_{side}")[:, :2], landmark(sk, p, f"toe_{side}")[:, :2]
+        u = (toe - heel) / np.linalg.norm(toe - heel, axis=-1, keepdims=True)
+        across = 0.5 * breadth * np.stack([-u[:, 1], u[:, 0]], axis=-1)
+        corners += [heel + across, heel - across, toe + across, toe - across]
+    out = []
+    for n in range(p.n):
+        if fz[n] <= 0.0:
+            out.append(PostureWarning(f"the floor and seat would pull the body down "
+                                      f"({fz[n]:.0f} N): the posture is not balanced", n))
+            continue
+        cop = np.array([-moment[n, 1], moment[n, 0]]) / fz[n]
+        pts = [c[n] for c in corners] + [r.point[n, :2] for r in seat if r.active[n]]
+        outside = _outside(cop, convex_hull(np.array(pts)))
+        if outside > _COP_TOLERANCE:
+            out.append(PostureWarning(
+                f"the centre of pressure of the floor and seat reactions lies "
+                f"{100 * outside:.0f} cm outside the soles and seat contacts: the posture is "
+                "not balanced", n))
     return out
+
+
+def _outside(point: np.ndarray, hull: np.ndarray) -> float:
+    """How far (m) a 2-D point lies outside a convex polygon (counter-clockwise vertices;
+    0 inside); a hull of one or two points is its point or segment."""
+    if len(hull) < 3:
+        if len(hull) == 1:
+            return float(np.linalg.norm(point - hull[0]))
+        a, b = hull
+        t = np.clip(np.dot(point - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+        return float(np.linalg.norm(point - (a + t * (b - a))))
+    d = np.roll(hull, -1, axis=0) - hull
+    inward = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.linalg.norm(d, axis=1)[:, None]
+    return max(0.0, -float(np.min(np.einsum("ij,ij->i", inward, point - hull))))

@@ -229,3 +229,34 @@ def test_each_posture_reports_only_its_own_warnings():
     assert not ev.to_dict(0)["warnings"]
     own = ev.to_dict(1)["warnings"]
     assert own and all(w.startswith("posture 1:") for w in own)
+
+
+@pytest.mark.parametrize("segment, force, balanced", [
+    ("hand_l", [0, 0, -200.0], True),    # the combined centre of pressure moves left, inside
+    ("hand_l", [0, 400.0, 0], False),    # a strong sideways pull at the hand tips him over
+])
+def test_balance_is_judged_on_the_combined_floor_reaction(segment, force, balanced):
+    ev = evaluate(SK, SK.neutral["standing"], [PointLoad(segment, force, "grip_l")])
+    assert (not any("not balanced" in str(w) for w in ev.warnings)) == balanced
+
+
+def test_feet_sharing_a_seated_load_are_not_judged_one_by_one():
+    """Reclined on a backrest, the rigid floor clamps end up pulling a few newtons while
+    the seat carries the body: the floor and seat together push, with their centre of
+    pressure inside their contact area, so the posture is balanced (the old per-foot
+    check called it unbalanced)."""
+    ev = evaluate(SK, _reclined(), (), [BACKREST] + SEAT)
+    base = [r for r in ev.supports if r.label.startswith("floor under") or r.segment == "pelvis"]
+    feet = [r for r in base if r.label.startswith("floor under")]
+    assert sum(r.force[0, 2] for r in feet) < 0.0 < sum(r.force[0, 2] for r in base)
+    assert not any("not balanced" in str(w) for w in ev.warnings)
+
+
+def test_outside_distance_of_a_point_and_a_polygon():
+    from harsim_opt.evaluate import _outside
+
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    assert _outside(np.array([0.5, 0.5]), square) == 0.0
+    assert _outside(np.array([1.5, 0.5]), square) == pytest.approx(0.5)
+    assert _outside(np.array([0.5, 0.0]), square[:2]) == pytest.approx(0.0)
+    assert _outside(np.array([0.0, 2.0]), square[:1]) == pytest.approx(2.0)
