@@ -38,7 +38,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pandas as pd
 
-from .anthropometry import Subject, vertebra_sections
+from .anthropometry import Subject, dimensions, vertebra_sections
 from .body import Skeleton, build_skeleton, check_rom, landmark, pose, spine_geometry
 from .body.kinematics import segment_index
 from .constants import DYNAMIC_FACTOR
@@ -75,6 +75,7 @@ from .names import (
     SIDES,
     VERTEBRAE,
 )
+from .posture.polygon import convex_hull, polygon_edges
 from .pressure import disc_areas, intradiscal_pressure
 
 #: Wrench components reported per joint (local frame, see the module docstring).
@@ -428,9 +429,6 @@ def _balance_warnings(sk, p, results) -> list[PostureWarning]:
     seat contact points that carry load). The combined reaction is what statics fixes
     once the other supports have theirs; how two rigid floor clamps share it between the
     feet is a stiffness artefact, so single feet are not judged."""
-    from .anthropometry import dimensions
-    from .posture.polygon import convex_hull
-
     feet = [r for r in results if r.label.startswith("floor under")]
     seat = [r for r in results if r.kind == "contact" and r not in feet
             and LOWER_BODY[SEGMENTS.index(r.segment)]]
@@ -473,6 +471,5 @@ def _outside(point: np.ndarray, hull: np.ndarray) -> float:
         a, b = hull
         t = np.clip(np.dot(point - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
         return float(np.linalg.norm(point - (a + t * (b - a))))
-    d = np.roll(hull, -1, axis=0) - hull
-    inward = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.linalg.norm(d, axis=1)[:, None]
-    return max(0.0, -float(np.min(np.einsum("ij,ij->i", inward, point - hull))))
+    inward, corners, _ = polygon_edges(hull, len(hull))
+    return max(0.0, -float(np.min(np.einsum("ij,ij->i", inward, point - corners))))
