@@ -98,6 +98,10 @@ for _side, _nodes in (("l", (0, 1, 2, 3)), ("r", (8, 7, 6, 5))):
 _LIMB_RADIUS = 0.02
 _LIMB_E = 1.0e9
 _ARM_ITERATIONS = 4
+#: Shear stiffness of a sticking contact, N/m per point (skin, tissue and upholstery
+#: under it): a model assumption (U). Sticking points on one segment share a
+#: tangential load through it (rigid rows there would be redundant).
+_CONTACT_SHEAR_STIFFNESS = 1.0e5
 #: How far (m) the floor's centre of pressure may lie outside the contact area before a
 #: balance warning (rounding of the support reactions).
 _COP_TOLERANCE = 1e-6
@@ -244,6 +248,7 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     idp = intradiscal_pressure(compression, bending, model=pressure_model, areas=areas,
                                dynamic=dynamic)
     warnings += _balance_warnings(sk, p, results)
+    warnings += _slip_warnings(upper + lower, results)
     if dynamic:  # every load of the motion, reactions included, 1.2 times the static one
         joint_loads = joint_loads * DYNAMIC_FACTOR
         compression, bending = compression * DYNAMIC_FACTOR, bending * DYNAMIC_FACTOR
@@ -320,25 +325,35 @@ def _fem_supports(supports, seg, points, toward, nodes):
         if SEGMENTS[seg[i]].rsplit("_", 1)[0] in ARM_SEGMENTS:
             used = ARM_NODES  # fixed node list; the weights pick the group per posture
         w = weights[:, i, used]
-        rows = point_rows(points[:, i], nodes[:, used], s.directions, weights=w,
-                          moments=s.moments)
-        node = [int(j) for j in used]
-        if s.kind == "rigid":
-            out.append(Rigid(node, rows))
-        elif s.kind == "elastic":
-            out.append(Spring(node, rows, stiffness=s.stiffness))
-        else:
-            out.append(Contact(node, rows, gap=s.gap, stiffness=s.stiffness))
+        out.append(_fem_support(s, [int(j) for j in used], lambda d, m, i=i, w=w, used=used:
+                                point_rows(points[:, i], nodes[:, used], d, weights=w,
+                                           moments=m)))
     return out
+
+
+def _fem_support(s: Support, node, rows_of):
+    """The FEM support of body support ``s`` on ``node``; ``rows_of(directions, moments)``
+    builds its rows (a sticking contact adds its two tangent rows)."""
+    rows = rows_of(s.directions, s.moments)
+    if s.kind == "rigid":
+        return Rigid(node, rows)
+    if s.kind == "elastic":
+        return Spring(node, rows, stiffness=s.stiffness)
+    if not s.friction:
+        return Contact(node, rows, gap=s.gap, stiffness=s.stiffness)
+    return Contact(node, rows, gap=s.gap, stiffness=s.stiffness,
+                   tangential=rows_of(s.tangents, None),
+                   tangential_stiffness=_CONTACT_SHEAR_STIFFNESS)
 
 
 def _support_results(supports, reactions, points, seg) -> list[SupportResult]:
     """Row forces back to a force and a moment at each support point."""
     out = []
     for i, (s, r) in enumerate(zip(supports, reactions, strict=True)):
-        nd = len(s.directions)
-        force = r.values[:, :nd] @ s.directions
-        moment = r.values[:, nd:] @ s.moments if len(s.moments) else np.zeros_like(force)
+        pushes = np.concatenate([s.directions, s.tangents])  # rows carrying a force
+        nf = len(pushes)
+        force = r.values[:, :nf] @ pushes
+        moment = r.values[:, nf:] @ s.moments if len(s.moments) else np.zeros_like(force)
         active = (r.active.any(axis=1) if r.active is not None
                   else np.ones(len(force), bool))
         out.append(SupportResult(s.label or f"{s.kind} on {s.segment}", SEGMENTS[seg[i]],
@@ -371,11 +386,8 @@ def _solve_lower_body(sk, p, applied: Wrenches, supports, sacrum, s1) -> list[Su
     fem = []
     for i, s in enumerate(supports):
         node = _LOWER_NODE_OF[s.segment]
-        rows = point_rows(points[:, i], pos[:, node], s.directions, moments=s.moments)
-        kind = {"rigid": Rigid, "elastic": Spring, "contact": Contact}[s.kind]
-        kw = ({"stiffness": s.stiffness} if s.kind == "elastic" else
-              {"gap": s.gap, "stiffness": s.stiffness} if s.kind == "contact" else {})
-        fem.append(kind(node, rows, **kw))
+        fem.append(_fem_support(s, node, lambda d, m, i=i, node=node:
+                                point_rows(points[:, i], pos[:, node], d, moments=m)))
     sol = solve_chain(model, _LIMB_E, f, fem)
     return _support_results(supports, sol.support_reactions, points, seg)
 
@@ -420,6 +432,23 @@ def _equilibrium_residual(everything: Wrenches) -> np.ndarray:
     force, moment = everything.resultant(about)
     scale = np.abs(everything.force).sum(axis=(1, 2)) + 1e-300
     return (np.linalg.norm(force, axis=-1) + np.linalg.norm(moment, axis=-1)) / scale
+
+
+def _slip_warnings(supports, results) -> list[PostureWarning]:
+    """Sticking contacts whose tangential force exceeds μ times their normal force: the
+    point would slip, so the sticking assumption (and what it carries) is optimistic."""
+    out = []
+    for s, r in zip(supports, results, strict=True):
+        if not s.friction:
+            continue
+        normal = r.force @ s.directions[0]
+        tangential = np.linalg.norm(r.force - normal[:, None] * s.directions[0], axis=-1)
+        need = tangential / np.maximum(normal, 1e-12)
+        for k in np.flatnonzero(r.active & (need > s.friction * (1 + 1e-9))):
+            out.append(PostureWarning(
+                f"{r.label} needs a friction coefficient of {need[k]:.2f} to hold "
+                f"(μ = {s.friction:g}): it would slip", int(k)))
+    return out
 
 
 def _balance_warnings(sk, p, results) -> list[PostureWarning]:

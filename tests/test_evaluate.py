@@ -260,3 +260,36 @@ def test_outside_distance_of_a_point_and_a_polygon():
     assert _outside(np.array([1.5, 0.5]), square) == pytest.approx(0.5)
     assert _outside(np.array([0.5, 0.0]), square[:2]) == pytest.approx(0.0)
     assert _outside(np.array([0.0, 2.0]), square[:1]) == pytest.approx(2.0)
+
+
+def test_a_sticking_seat_takes_the_backrest_push_and_a_slip_is_reported():
+    """Frictionless, the seat pushes only upward: the backrest's horizontal push goes to
+    the floor through the legs. Sticking (μ given), the seat takes most of it, and where
+    the needed tangential force exceeds μ times the normal force a warning says so."""
+    q = _reclined()
+    slide = evaluate(SK, q, (), [BACKREST] + SEAT)
+    stick = [Support("pelvis", "contact", [[0, 0, 1.0]], point=s.point, friction=0.5)
+             for s in SEAT]
+    held = evaluate(SK, q, (), [BACKREST] + stick)
+    seat_x = [sum(r.force[0, 0] for r in ev.supports if r.segment == "pelvis")
+              for ev in (slide, held)]
+    back_x = held.supports[0].force[0, 0]
+    assert abs(seat_x[0]) < 1e-9 * abs(back_x)
+    assert -seat_x[1] > 0.8 * back_x
+    # equilibrium of the whole body holds either way
+    assert np.abs(held.equilibrium_residual).max() < 1e-9
+    assert not any("slip" in str(w) for w in held.warnings)
+    grippy = [Support("pelvis", "contact", [[0, 0, 1.0]], point=s.point, friction=0.01)
+              for s in SEAT]
+    slips = evaluate(SK, q, (), [BACKREST] + grippy)
+    assert any("would slip" in str(w) for w in slips.warnings)
+
+
+def test_friction_only_on_contacts():
+    with pytest.raises(InputError, match="friction"):
+        Support("pelvis", "rigid", [[0, 0, 1.0]], friction=0.5)
+    with pytest.raises(InputError, match="friction"):
+        Support("pelvis", "contact", [[0, 0, 1.0]], friction=-0.1)
+    t = Support("pelvis", "contact", [[0, 0.6, 0.8]], friction=0.5).tangents
+    np.testing.assert_allclose(t @ t.T, np.eye(2), atol=1e-12)
+    np.testing.assert_allclose(t @ [0, 0.6, 0.8], 0.0, atol=1e-12)

@@ -45,7 +45,7 @@ OBJECT_OBSTACLE_FOR = ("thigh", "knee", "shank")
 TABLE_LEG_RADIUS = 0.025
 TABLE_LEG_INSET = 0.05
 
-#: Armrest pad length (along x) and width (along y), and its lateral gap outside the
+#: Default armrest pad length (along x), its width (along y) and its lateral gap outside the
 #: seat pan, m (model assumption: typical office chair).
 ARMREST_LENGTH = 0.25
 ARMREST_WIDTH = 0.06
@@ -226,7 +226,8 @@ class Seat(Item):
     (y), pan front edge at ``position[0]``, centred at ``position[1]``. A backrest of
     ``backrest_height`` (along its slope, from the pan's rear edge; None: a stool)
     reclined ``backrest_angle`` rad back from the vertical. ``armrests``: height of the
-    armrest tops above the pan, m (None: no armrests).
+    armrest tops above the pan, m (None: no armrests), each ``armrest_length`` long from
+    the pan's rear edge.
 
     Surfaces: ``pan``, ``backrest`` (its front face, normal pointing forward and up),
     ``armrest_l``, ``armrest_r``. Not an obstacle by default: the body rests on it
@@ -239,13 +240,14 @@ class Seat(Item):
     backrest_height: float | None = 0.45
     backrest_angle: float = np.radians(10.0)
     armrests: float | None = None
+    armrest_length: float = ARMREST_LENGTH
     position: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0]))
     obstacle_for: tuple[str, ...] = ()
 
     kind: ClassVar[str] = "seat"
 
     def __post_init__(self):
-        for name in ("height", "pan_depth", "pan_width"):
+        for name in ("height", "pan_depth", "pan_width", "armrest_length"):
             object.__setattr__(self, name, _length(getattr(self, name), f"seat.{name}"))
         if self.backrest_height is not None:
             object.__setattr__(self, "backrest_height",
@@ -282,10 +284,10 @@ class Seat(Item):
         if self.armrests is not None:
             for side, s in (("l", 1.0), ("r", -1.0)):
                 cy = y + s * (self.pan_width / 2 + ARMREST_GAP + ARMREST_WIDTH / 2)
-                cx = self.rear + ARMREST_LENGTH / 2
+                cx = self.rear + self.armrest_length / 2
                 out[f"armrest_{side}"] = Surface(
                     f"armrest_{side}", np.array([cx, cy, h + self.armrests]), _Z, _X,
-                    (ARMREST_LENGTH / 2, ARMREST_WIDTH / 2))
+                    (self.armrest_length / 2, ARMREST_WIDTH / 2))
         return out
 
     def primitives(self):

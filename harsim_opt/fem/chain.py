@@ -44,6 +44,11 @@ primal-dual active-set loop repairs a wrong guess, and failure to converge raise
 exact re-solve is a polish, and OSQP 1.x prints an unguarded "Polishing not needed" line
 on every solve without active bounds (osqp/osqp issue #785).
 
+*Sticking contacts.* A contact's tangential rows (friction without slip) have free-sign
+multipliers like rigid rows but belong to the active set only while their contact's
+normal row does (``_SupportTable.tie``); the QP guesses the frictionless normal contacts,
+and the exact active-set loop carries the tangential rows along with their contacts.
+
 *Rigid rows and floating chains.* When no clamp holds the chain (the lower body),
 ``K`` alone is singular. Each rigid row is then also added as ``ρ c cᵀ`` (``ρ`` of the
 order of the structure's stiffness along ``c``): since ``c·u = 0`` holds at the solution
@@ -311,7 +316,9 @@ class _SupportTable:
     clamped: np.ndarray         # (D,) bool
     springs: list               # _Rows with support Spring
     constraints: list           # _Rows with Rigid or Contact (the multiplier rows)
-    kind: np.ndarray            # (r,) 0 rigid, 1 rigid contact, 2 compliant contact
+    kind: np.ndarray            # (r,) 0 rigid, 1 rigid contact, 2 compliant contact,
+                                # 3 sticking (tangential row of a contact)
+    tie: np.ndarray             # (r,) for a sticking row its contact's normal row, else -1
     gap: np.ndarray             # (n, r), 0 for rigid rows
     compliance: np.ndarray      # (n, r) 1/k of cushions, 0 elsewhere
     offsets: list               # start row of each constraint support
@@ -325,6 +332,11 @@ class _SupportTable:
     def has_contacts(self) -> bool:
         return bool(np.any(self.kind > 0))
 
+    @property
+    def contact(self) -> np.ndarray:
+        """``(r,)`` True for the unilateral (normal) contact rows."""
+        return (self.kind == 1) | (self.kind == 2)
+
 
 def _prepare_supports(supports, model: ChainModel) -> _SupportTable:
     n, N = model.n_postures, model.n_nodes
@@ -335,7 +347,7 @@ def _prepare_supports(supports, model: ChainModel) -> _SupportTable:
         supports = tuple(supports)
     clamps, springs, constraints = [], [], []
     clamped = np.zeros(D, dtype=bool)
-    kinds, gaps, comps, offsets = [], [], [], []
+    kinds, gaps, comps, offsets, ties = [], [], [], [], []
     bandwidth = _HALF_BAND_ELEMENT
     for i, s in enumerate(supports):
         if isinstance(s, Clamp):
@@ -372,17 +384,23 @@ def _prepare_supports(supports, model: ChainModel) -> _SupportTable:
             if v is not None and v.shape[0] not in (1, n):
                 raise InputError(f"supports[{i}] gap/stiffness shape", v.shape,
                                  f"leading posture axis must be 1 or {n}")
-        offsets.append(sum(len(k) for k in kinds))
+        offset = sum(len(k) for k in kinds)
+        offsets.append(offset)
         constraints.append(rows)
         if isinstance(s, Rigid):
             kinds.append(np.zeros(r, dtype=int))
             gaps.append(np.zeros((n, r)))
             comps.append(np.zeros((n, r)))
+            ties.append(np.full(r, -1))
         else:
-            kinds.append(np.full(r, 2 if s.compliant else 1, dtype=int))
-            gaps.append(np.broadcast_to(s.g, (n, r)))
-            comps.append(np.zeros((n, r)) if not s.compliant
-                         else 1.0 / np.broadcast_to(s.k, (n, r)))
+            m, t = s.n_normal, r - s.n_normal
+            kinds.append(np.r_[np.full(m, 2 if s.compliant else 1), np.full(t, 3)].astype(int))
+            gaps.append(np.c_[np.broadcast_to(s.g, (n, m)), np.zeros((n, t))])
+            kt = s.tangential_stiffness
+            comps.append(np.c_[np.zeros((n, m)) if not s.compliant
+                               else 1.0 / np.broadcast_to(s.k, (n, m)),
+                               np.full((n, t), 0.0 if kt is None else 1.0 / kt)])
+            ties.append(np.r_[np.full(m, -1), np.full(t, offset)])
     # Zero the clamped DOFs of every row: they carry no displacement and their share of
     # a row force goes straight into the clamp.
     keep = ~clamped
@@ -395,10 +413,12 @@ def _prepare_supports(supports, model: ChainModel) -> _SupportTable:
             raise InputError(f"supports[{x.index}]", type(x.support).__name__,
                              "a row acts only on clamped DOFs (it is redundant); remove it")
     kind = np.concatenate(kinds) if kinds else np.zeros(0, dtype=int)
+    tie = np.concatenate(ties).astype(int) if ties else np.zeros(0, dtype=int)
     gap = np.concatenate(gaps, axis=1) if gaps else np.zeros((n, 0))
     comp = np.concatenate(comps, axis=1) if comps else np.zeros((n, 0))
-    return _SupportTable(clamps, clamped, springs, constraints, kind, np.ascontiguousarray(gap),
-                         np.ascontiguousarray(comp), offsets, bandwidth)
+    return _SupportTable(clamps, clamped, springs, constraints, kind, tie,
+                         np.ascontiguousarray(gap), np.ascontiguousarray(comp), offsets,
+                         bandwidth)
 
 
 def _dense_rows(table: _SupportTable, n: int, D: int) -> np.ndarray:
@@ -668,18 +688,28 @@ class _Mechanism(Exception):
     """Raised by an equality solve whose active set leaves the structure a mechanism."""
 
 
-def _active_set(solve_active, kind: np.ndarray, active0: np.ndarray, posture: int):
+def _tied(active: np.ndarray, tie: np.ndarray) -> np.ndarray:
+    """``active`` with every sticking row following its contact's normal row."""
+    out = active.copy()
+    t = tie >= 0
+    out[t] = active[tie[t]]
+    return out
+
+
+def _active_set(solve_active, kind: np.ndarray, tie: np.ndarray, active0: np.ndarray,
+                posture: int):
     """Primal-dual active-set loop on exact equality solves.
 
     ``solve_active(active) -> (nu (r,), s (r,), extra)`` for ``active (r,)`` bool over all
-    rows (rigid rows always True), ``s`` the row slacks (gaps); it raises ``_Mechanism``
-    when that active set cannot hold the structure. The full primal-dual update (every
-    violated row at once, Hintermüller-Ito-Kunisch) falls back to flipping the single
-    most violated row on cycling or when the update leaves a mechanism. Returns
-    ``(nu, s, extra, active)`` of the converged set.
+    rows (rigid rows always True, sticking rows as their contact, see ``tie``), ``s`` the
+    row slacks (gaps); it raises ``_Mechanism`` when that active set cannot hold the
+    structure. The full primal-dual update (every violated row at once,
+    Hintermüller-Ito-Kunisch) falls back to flipping the single most violated row on
+    cycling or when the update leaves a mechanism. Returns ``(nu, s, extra, active)`` of
+    the converged set.
     """
-    contact = kind > 0
-    active = active0 | ~contact
+    contact = (kind == 1) | (kind == 2)
+    active = _tied(active0 | (kind == 0), tie)
     seen: set[bytes] = set()
     f_scale = s_scale = _TINY
     prev = None                  # (active, score) of the last solvable set
@@ -700,7 +730,7 @@ def _active_set(solve_active, kind: np.ndarray, active0: np.ndarray, posture: in
                 raise StructureError(
                     f"posture {posture}: no equilibrium: the loads lift the structure off its "
                     "contacts and leave a mechanism") from None
-            active = _flip_worst(*prev)
+            active = _tied(_flip_worst(*prev), tie)
             single = True
             continue
         f_scale = max(f_scale, np.abs(nu).max(initial=0.0))
@@ -719,7 +749,7 @@ def _active_set(solve_active, kind: np.ndarray, active0: np.ndarray, posture: in
         if proposal.tobytes() in seen:
             # Cycling: flip only the most violated row (Murty's rule, finite for W ≻ 0).
             proposal = _flip_worst(active, score)
-        active = proposal
+        active = _tied(proposal, tie)
     raise NumericalError(f"posture {posture}: the contact active set did not converge in "
                          f"{ACTIVE_SET_MAX_ITER} iterations")
 
@@ -906,7 +936,7 @@ def solve_chain(model: ChainModel, E, loads, supports=(), *, qp_solver: str = "o
         good = ~bad
         nu[good] = _rigid_only(Wt[good], qt[good], table.kind, np.flatnonzero(good))
         todo = good & ~_complementary(Wt, qt, nu, table.kind, active)
-        contact = table.kind > 0
+        contact = table.contact
         if todo.any():
             # Second batched candidate: every contact closed (e.g. a pressed backrest).
             idx = np.flatnonzero(todo)
@@ -915,22 +945,25 @@ def solve_chain(model: ChainModel, E, loads, supports=(), *, qp_solver: str = "o
                 all_active = np.ones((idx.size, r), dtype=bool)
                 ok = _complementary(Wt[idx], qt[idx], closed, table.kind, all_active)
                 nu[idx[ok]] = closed[ok]
-                active[np.ix_(idx[ok], contact)] = True
+                active[np.ix_(idx[ok], table.kind > 0)] = True
                 todo[idx[ok]] = False
         if todo.any():
-            qp = _CondensedQP(r, np.where(contact, 0.0, -np.inf)) \
+            # The QP guesses the normal contacts of the frictionless problem (sticking
+            # rows left out); the exact active-set loop then adds them to closed contacts.
+            keep = np.flatnonzero(table.kind != 3)
+            qp = _CondensedQP(keep.size, np.where(contact[keep], 0.0, -np.inf)) \
                 if qp_solver == "osqp" else None
             for p in np.flatnonzero(todo):
+                guess = np.zeros(r, dtype=bool)
                 if qp is not None:
-                    guess = np.zeros(r, dtype=bool)
-                    x = qp.solve(Wt[p], qt[p])
+                    x = qp.solve(Wt[p][np.ix_(keep, keep)], qt[p][keep])
                     if x is not None:
-                        guess = x > 1e-6 * max(np.abs(x).max(), _TINY)
+                        guess[keep] = x > 1e-6 * max(np.abs(x).max(), _TINY)
                 else:
                     guess = (np.einsum("rs,s->r", Wt[p], nu[p]) + qt[p]) < 0.0
                 guess &= contact
                 nu[p], _, _, active[p] = _active_set(_condensed_active(Wt[p], qt[p], p),
-                                                     table.kind, guess, p)
+                                                     table.kind, table.tie, guess, p)
         uv = u0 + np.einsum("pDr,pr->pD", G, nu)
         base = _assemble(model, E, table) if bad.any() else None   # unscaled, rare path
         for p in np.flatnonzero(bad):
@@ -945,7 +978,7 @@ def _complementary(Wt, qt, nu, kind, active) -> np.ndarray:
     s_scale = np.maximum(np.abs(slack).max(axis=1, initial=0.0),
                          np.abs(qt).max(axis=1, initial=0.0))
     f_scale = np.maximum(np.abs(nu).max(axis=1, initial=0.0), _TINY)
-    contact = kind > 0
+    contact = (kind == 1) | (kind == 2)
     gap_ok = slack >= -ACTIVE_SET_RTOL * s_scale[:, None]
     force_ok = nu >= -ACTIVE_SET_RTOL * f_scale[:, None]
     ok = np.where(active, force_ok, gap_ok) | ~contact
@@ -991,13 +1024,15 @@ def _floating_posture(base_p, u, f_p, B_p, table, p, qp_solver):
     D = base_p.shape[-1]
     kind, gap, comp = table.kind, table.gap[p], table.compliance[p]
     r = kind.size
+    # rows held exactly (rigid contacts and rigid sticking rows) and springs while active
+    # (cushions and compliant sticking rows)
+    hard = (kind == 1) | ((kind == 3) & (comp == 0.0))
+    soft = (kind == 2) | ((kind == 3) & (comp > 0.0))
     diag = base_p[u]
     rho = _rho(diag[None], np.arange(D), B_p[None])[0]
     # First check that the structure is not a mechanism even with every contact closed.
     full = base_p.copy()[:, None, :]
-    hard = kind == 1
     _add_rows(full, u, np.arange(D), B_p[None, hard], rho[None, hard])
-    soft = kind == 2
     if soft.any():
         _add_rows(full, u, np.arange(D), B_p[None, soft], 1.0 / comp[None, soft])
     _scale_band(full, u)
@@ -1007,8 +1042,8 @@ def _floating_posture(base_p, u, f_p, B_p, table, p, qp_solver):
                              "contact closed (its supports do not fix every rigid-body mode)")
 
     def solve_active(active):
-        a_hard = active & (kind == 1)
-        a_soft = active & (kind == 2)
+        a_hard = active & hard
+        a_soft = active & soft
         Kp = base_p.copy()[:, None, :]
         rhs = f_p.copy()
         if a_hard.any():
@@ -1022,7 +1057,7 @@ def _floating_posture(base_p, u, f_p, B_p, table, p, qp_solver):
         fac, badp = _factor_postures(Kp, u)
         if badp[0]:
             raise _Mechanism
-        h = np.flatnonzero(active & (kind <= 1))
+        h = np.flatnonzero(active & ~soft)
         Xp = _solve_factored(fac, sc, np.concatenate([rhs[:, None], B_p[h].T], axis=1)[None])
         Xp = Xp[0]
         x0, Gh = Xp[:, 0], Xp[:, 1:]
@@ -1043,7 +1078,7 @@ def _floating_posture(base_p, u, f_p, B_p, table, p, qp_solver):
     guess = np.zeros(r, dtype=bool)
     if qp_solver == "osqp":
         guess = _primal_guess(base_p, u, f_p, B_p, kind, gap, comp)
-    nu, _, uu, active = _active_set(solve_active, kind, guess, p)
+    nu, _, uu, active = _active_set(solve_active, kind, table.tie, guess, p)
     return uu, nu, active
 
 
@@ -1069,7 +1104,7 @@ def _primal_guess(base_p, u, f_p, B_p, kind, gap, comp) -> np.ndarray:
     A[:, :D] = B_p / d
     for a, row in enumerate(soft):
         A[row, D + a] = 1.0
-    lower = np.where(kind == 0, 0.0, -gap)
+    lower = np.where(kind == 0, 0.0, np.where(kind == 3, -np.inf, -gap))
     upper = np.where(kind == 0, 0.0, np.inf)
     solver = osqp.OSQP()
     solver.setup(P, q, sp.csc_matrix(A), lower, upper, **OSQP_SETTINGS)
@@ -1078,7 +1113,7 @@ def _primal_guess(base_p, u, f_p, B_p, kind, gap, comp) -> np.ndarray:
                                    osqp.SolverStatus.OSQP_SOLVED_INACCURATE):
         return np.zeros(kind.size, dtype=bool)
     lam = -res.y
-    return (kind > 0) & (lam > 1e-6 * max(np.abs(lam).max(), _TINY))
+    return ((kind == 1) | (kind == 2)) & (lam > 1e-6 * max(np.abs(lam).max(), _TINY))
 
 
 def _finish(model, E, f, table, disp, nu, active) -> ChainSolution:

@@ -23,7 +23,8 @@ Sign convention of every reaction: positive along ``+c`` on the structure.
   the Lagrange multiplier, of either sign.
 * :class:`Contact` imposes ``c·u >= -gap`` (unilateral): its force ``λ >= 0`` pushes
   along ``+c`` and vanishes when the contact opens. With ``stiffness`` set, the contact
-  is a compliant cushion: ``λ = k max(0, -(c·u + gap))``.
+  is a compliant cushion: ``λ = k max(0, -(c·u + gap))``. With ``tangential`` rows it
+  also sticks: those rows are held while the contact is closed (friction without slip).
 """
 
 from __future__ import annotations
@@ -310,27 +311,63 @@ class Contact(_RowSupport):
     stiffness : array_like or None
         ``None`` for a rigid contact; otherwise the stiffness of a compliant cushion, N/m
         (per row as for :class:`Spring`): ``λ = k max(0, -(c·u + gap))``.
+    tangential : array_like or None
+        Sticking friction: rows (same shapes as ``rows``, typically the two directions of
+        the contact plane at the contact point) held rigidly, ``c_t·u = 0``, while the
+        contact is closed and free while it is open. Their forces have either sign; a
+        contact with tangential rows has exactly one normal row. Whether the friction
+        needed stays within a friction coefficient is the caller's check.
+    tangential_stiffness : float or None
+        Shear stiffness of a sticking contact, N/m (the tissue and cushion under the
+        point): its tangential rows are then springs while it is closed. None: rigid.
+        Several sticking points on one node need it, as rigid tangential rows there
+        would be redundant (their split undetermined).
+
+    The support's rows (``coeffs``, reactions) are the normal row(s) first, then the
+    tangential rows.
     """
 
     gap: object = 0.0
     stiffness: object = None
+    tangential: object = None
+    tangential_stiffness: float | None = None
+    n_normal: int = field(init=False, repr=False)
     g: np.ndarray = field(init=False, repr=False)
     k: np.ndarray | None = field(init=False, repr=False)
 
     def __post_init__(self):
         super().__post_init__()
-        object.__setattr__(self, "g", _normalise_per_row("Contact.gap", self.gap, self.n_rows,
+        r = self.coeffs.shape[1]
+        object.__setattr__(self, "n_normal", r)
+        object.__setattr__(self, "g", _normalise_per_row("Contact.gap", self.gap, r,
                                                          positive=False))
         k = None
         if self.stiffness is not None:
-            k = _normalise_per_row("Contact.stiffness", self.stiffness, self.n_rows,
-                                   positive=True)
+            k = _normalise_per_row("Contact.stiffness", self.stiffness, r, positive=True)
         object.__setattr__(self, "k", k)
+        if self.tangential is not None:
+            if r != 1:
+                raise InputError("Contact.rows", self.coeffs.shape,
+                                 "a contact with tangential rows has exactly one normal row")
+            _, t = _normalise_rows("Contact.tangential", self.node, self.tangential)
+            b = max(self.coeffs.shape[0], t.shape[0])
+            both = np.concatenate([np.broadcast_to(self.coeffs, (b,) + self.coeffs.shape[1:]),
+                                   np.broadcast_to(t, (b,) + t.shape[1:])], axis=1)
+            object.__setattr__(self, "coeffs", _readonly(both))
+        kt = self.tangential_stiffness
+        if kt is not None and not (self.tangential is not None and np.isfinite(kt) and kt > 0):
+            raise InputError("Contact.tangential_stiffness", kt,
+                             "must be > 0 N/m, and only with tangential rows")
 
     @property
     def compliant(self) -> bool:
         """True for a cushion of finite stiffness."""
         return self.k is not None
+
+    @property
+    def sticking(self) -> bool:
+        """True when the contact holds tangential rows while closed (sticking friction)."""
+        return self.n_rows > self.n_normal
 
 
 def _pick(a: np.ndarray | None, idx: np.ndarray):
@@ -361,6 +398,9 @@ def take_postures(support, idx):
     if isinstance(support, Rigid):
         return Rigid(support.nodes, rows)
     if isinstance(support, Contact):
-        return Contact(support.nodes, rows, gap=_pick(support.g, idx),
-                       stiffness=_pick(support.k, idx))
+        m = support.n_normal
+        return Contact(support.nodes, rows[:, :m], gap=_pick(support.g, idx),
+                       stiffness=_pick(support.k, idx),
+                       tangential=rows[:, m:] if support.sticking else None,
+                       tangential_stiffness=support.tangential_stiffness)
     raise InputError("support", type(support).__name__, "must be a Clamp, Spring, Rigid or Contact")

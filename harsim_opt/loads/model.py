@@ -4,7 +4,8 @@ A load is a force (N) and a moment (N·m), both in world coordinates, acting at 
 a segment. A support is a point of a segment held by the environment along chosen world
 directions: ``rigid`` (no displacement along them), ``elastic`` (a spring of given
 stiffness, N/m) or ``contact`` (unilateral: the surface pushes along its normal and never
-pulls; optionally a compliant cushion). Points are given in the segment's frame (m) or as
+pulls; optionally a compliant cushion; with a friction coefficient it also sticks, holding
+the point in the surface plane while pressed). Points are given in the segment's frame (m) or as
 a landmark name (``grip_l``, ``ischium_r``, ...). Any vector may carry a leading posture
 axis ``(n, 3)`` so that one load can vary across a batch (a sweep over load distance).
 """
@@ -68,6 +69,9 @@ class Support:
     surface pushes the body (its outward normal). ``moments`` optionally lists world axes
     about which a ``rigid`` support also blocks rotation (a clamp). ``stiffness`` N/m
     (elastic, or a compliant contact); ``gap`` m between the point and a contact surface.
+    ``friction`` (a contact's coefficient μ, 0 = frictionless): a contact with μ > 0 sticks
+    while pressed (no slip: the point is held in the surface plane too), and the evaluator
+    warns where the tangential force it needs exceeds μ times the normal force.
     """
 
     segment: str
@@ -78,6 +82,7 @@ class Support:
     stiffness: float | None = None
     gap: float = 0.0
     label: str = ""
+    friction: float = 0.0
 
     def __post_init__(self):
         _segment(self.segment, "support.segment")
@@ -115,6 +120,11 @@ class Support:
                              "a rigid support has no stiffness (use kind elastic or contact)")
         if self.kind != "contact" and self.gap:
             raise InputError("support.gap", self.gap, "only a contact has a gap")
+        if not (np.isfinite(self.friction) and self.friction >= 0):
+            raise InputError("support.friction", self.friction,
+                             "must be a friction coefficient >= 0 (0: frictionless)")
+        if self.kind != "contact" and self.friction:
+            raise InputError("support.friction", self.friction, "only a contact has friction")
         object.__setattr__(self, "directions", d)
         object.__setattr__(self, "moments", m)
         if not isinstance(self.point, str):
@@ -123,6 +133,17 @@ class Support:
     @property
     def n_rows(self) -> int:
         return self.directions.shape[0] + self.moments.shape[0]
+
+    @property
+    def tangents(self) -> np.ndarray:
+        """``(2, 3)`` unit directions of a sticking contact's surface plane (orthogonal to
+        the normal and to each other); ``(0, 3)`` for other supports."""
+        if self.kind != "contact" or not self.friction:
+            return np.zeros((0, 3))
+        n = self.directions[0]
+        a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        a /= np.linalg.norm(a)
+        return np.stack([a, np.cross(n, a)])
 
 
 def floor_clamp(foot: str, skeleton) -> Support:

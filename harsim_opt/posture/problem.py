@@ -102,9 +102,10 @@ class TaskProblem:
         self.dep = (self.on @ nz) > 0  # (K, n)
         self.dep_com = nz[self.kin.moves_segment.any(axis=1)].any(axis=0)
 
-        # rests that bear weight join the support polygon
+        # rests that bear weight join the support polygon (not those that only place a
+        # part, ``support = false``: they carry nothing)
         self.i_bearing = [j for j, r in enumerate(res.rests)
-                          if r.surface.normal[2] >= settings.balance_min_normal_z]
+                          if r.support and r.surface.normal[2] >= settings.balance_min_normal_z]
         n_poly = sum(not bp.name.startswith("mtp") for bp, _ in res.feet) + len(self.i_bearing)
         self.poly_capacity = max(n_poly, 4) if n_poly else 0
         self.i_optional = [j for j, r in enumerate(res.rests) if not r.required]

@@ -17,7 +17,7 @@ from ..errors import InputError
 from ..names import SIDES
 from .bodyparts import BodyPoint, body_point, expand_part, thigh_hand_rest
 from .strategies import Strategy, resolve_strategy
-from .task import Task
+from .task import Rest, Task
 
 #: Foot points held by equalities (standing): the heel (x, y and height), the ball (the
 #: MTP joint: lateral position and height) and the toe tip (height), at their places in the
@@ -45,6 +45,7 @@ class ResolvedRest:
     stiffness: float | None
     on_floor: bool  # a foot point on the floor: the evaluator's floor clamp
     required: bool = True
+    friction: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -101,17 +102,19 @@ def resolve_task(sk: Skeleton, task: Task, wp: Workplace, strategy) -> ResolvedT
 
     rests: list[ResolvedRest] = []
 
-    def add_rest(part, ref, support, stiffness, label, required=True):
-        surf = wp.surface(ref)
-        item = wp[ref.split(".")[0]]
-        for p in expand_part(part):
+    def add_rest(r: Rest):
+        surf = wp.surface(r.surface)
+        item = wp[r.surface.split(".")[0]]
+        for p in expand_part(r.part):
             bp = body_point(sk, p)
-            on_floor = item.kind == "floor" and p.split("_")[0] in ("heel", "toe")
-            lab = label if len(expand_part(part)) == 1 else f"{p} on {ref}"
-            rests.append(ResolvedRest(lab, bp, surf, support, stiffness, on_floor, required))
+            on_floor = (r.support and item.kind == "floor"
+                        and p.split("_")[0] in ("heel", "toe"))
+            lab = r.label if len(expand_part(r.part)) == 1 else f"{p} on {r.surface}"
+            rests.append(ResolvedRest(lab, bp, surf, r.support, r.stiffness, on_floor,
+                                      r.required, r.friction))
 
     for r in task.rests:
-        add_rest(r.part, r.surface, r.support, r.stiffness, r.label, r.required)
+        add_rest(r)
 
     thigh_hands: list[tuple[str, BodyPoint, BodyPoint]] = []
     if one and not any(t.point.name.endswith(f"_{free}") for t in targets):
@@ -119,8 +122,8 @@ def resolve_task(sk: Skeleton, task: Task, wp: Workplace, strategy) -> ResolvedT
         if mode == "table":
             tops = [n for n in wp if wp[n].kind in ("table", "shelf")]
             if tops:
-                add_rest(f"grip_{free}", f"{tops[0]}.top", True, None,
-                         f"grip_{free} on {tops[0]}.top")
+                add_rest(Rest(f"grip_{free}", f"{tops[0]}.top",
+                              label=f"grip_{free} on {tops[0]}.top"))
             else:
                 notes.append("supported: no table or shelf, the free hand rests on its thigh")
                 mode = "thigh"

@@ -200,7 +200,8 @@ def supports_and_loads(prob: TaskProblem, st: IterateState):
         skin = st.points[i] - r.point.thickness * r.surface.normal
         local = frame[:3, :3].T @ (skin - frame[:3, 3])
         supports.append(Support(r.point.segment, "contact", r.surface.normal[None],
-                                point=local, stiffness=r.stiffness, label=r.label))
+                                point=local, stiffness=r.stiffness, label=r.label,
+                                friction=r.friction))
     loads = []
     if prob.res.hold is not None:
         name, m, hands, _ = prob.res.hold

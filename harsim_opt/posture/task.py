@@ -94,6 +94,11 @@ class Rest:
         Whether the evaluator receives a support there.
     stiffness : float, optional
         Compliance of the contact (a cushion), N/m; None: rigid contact.
+    friction : float
+        Friction coefficient μ of the contact. 0 (the default): frictionless, it pushes
+        along the surface normal only. With μ > 0 the contact sticks while pressed
+        (held in the surface plane too) and the evaluator warns where it would need more
+        than μ.
     required : bool
         True: the part is placed on the surface patch (a task, met within the rest
         tolerance). False: the part only may not sink below the surface's plane (a
@@ -109,6 +114,7 @@ class Rest:
     stiffness: float | None = None
     required: bool = True
     label: str = ""
+    friction: float = 0.0
 
     def __post_init__(self):
         if not isinstance(self.surface, str) or self.surface.count(".") != 1:
@@ -117,6 +123,10 @@ class Rest:
         if self.stiffness is not None and not (np.isfinite(self.stiffness)
                                                and self.stiffness > 0):
             raise InputError("rest.stiffness", self.stiffness, "must be positive, N/m")
+        if not (isinstance(self.friction, (int, float)) and np.isfinite(self.friction)
+                and self.friction >= 0):
+            raise InputError("rest.friction", self.friction,
+                             "must be a friction coefficient >= 0 (0: frictionless)")
         if not self.label:
             object.__setattr__(self, "label", f"{self.part} on {self.surface}")
 

@@ -233,3 +233,98 @@ def test_contact_on_node_rows_and_batched_rows():
     assert lam[0] > 0.0 and lam[1] == 0.0
     # The same as a unit DOF row when the frame is the global one.
     assert dof_rows("uy").shape == (1, 6)
+
+
+# --------------------------------------------------------------------------- sticking
+
+def sticking_tip(model, R, **kw):
+    """A contact pushing the tip along +y_local that also holds the tip along x and z."""
+    tip = model.nodes[0, -1]
+    return Contact(model.n_nodes - 1, point_rows(tip, tip, R[1][None]),
+                   tangential=point_rows(tip, tip, np.stack([R[0], R[2]])), **kw)
+
+
+@pytest.mark.parametrize("qp_solver", ["osqp", "active-set"])
+def test_sticking_contact_takes_the_tangential_load_while_pressed(qp_solver):
+    """Pressed tip: the normal row is the propped-cantilever reaction 5P/16 of a mid load
+    and the tangential rows hold the tip, so an axial tip load goes wholly into the
+    contact (the tip does not move along the beam)."""
+    model, R = beam(3)
+    P, T = 120.0, 40.0
+    loads = transverse_load(model, R, N_EL // 2, P)
+    loads[0, -1, :3] += T * R[0]
+    sol = solve_chain(model, E, loads, [Clamp(0), sticking_tip(model, R)], qp_solver=qp_solver)
+    tip = sol.support_reactions[1]
+    np.testing.assert_allclose(tip.values[0, 0], 5 * P / 16, rtol=1e-9)
+    np.testing.assert_allclose(tip.values[0, 1:], [-T, 0.0], atol=1e-9 * P)
+    assert tip.active[0].all()
+    assert np.abs(tip.row_displacements[0]).max() < 1e-15
+
+
+@pytest.mark.parametrize("qp_solver", ["osqp", "active-set"])
+def test_sticking_rows_are_free_while_the_contact_is_open(qp_solver):
+    """Lifted off (load away from the surface): no normal force and no friction."""
+    model, R = beam(4)
+    loads = transverse_load(model, R, N_EL // 2, -120.0)
+    loads[0, -1, :3] += 40.0 * R[0]
+    sol = solve_chain(model, E, loads, [Clamp(0), sticking_tip(model, R)], qp_solver=qp_solver)
+    tip = sol.support_reactions[1]
+    assert not tip.active[0].any()
+    np.testing.assert_array_equal(tip.values[0], 0.0)
+    assert tip.row_displacements[0, 0] > 0.0
+
+
+def test_a_floating_beam_stands_on_sticking_contacts_only():
+    """No clamp: three sticking contacts (at three nodes, beside the axis) hold a loaded
+    beam; the reactions balance the loads, the tangential rows carry the push along it,
+    and without them the beam is a mechanism."""
+    model, R = beam(5)
+    P, T = 100.0, 30.0
+    loads = transverse_load(model, R, 3, P)
+    loads[0, 7, :3] += T * R[0]
+    supports = []
+    for node, side in ((0, 0.02), (2, -0.02), (N_EL, 0.02)):  # load inside the triangle
+        at = model.nodes[0, node]
+        x = at + side * R[2]
+        supports.append(Contact(node, point_rows(x, at, R[1][None]),
+                                tangential=point_rows(x, at, np.stack([R[0], R[2]]))))
+    sol = solve_chain(model, E, loads, supports)
+    v = np.stack([r.values[0] for r in sol.support_reactions])
+    assert np.all(v[:, 0] >= 0.0)
+    np.testing.assert_allclose(v[:, 0].sum(), P, rtol=1e-9)
+    np.testing.assert_allclose(v[:, 1].sum(), -T, rtol=1e-9)
+    np.testing.assert_allclose(v[:, 2].sum(), 0.0, atol=1e-9 * P)
+    with pytest.raises(StructureError):  # frictionless, nothing holds it along the beam
+        solve_chain(model, E, loads, [Contact(s.nodes, s.coeffs[:, :1]) for s in supports])
+
+
+def test_tangential_rows_need_a_single_normal_row():
+    model, R = beam(6)
+    tip = model.nodes[0, -1]
+    with pytest.raises(Exception, match="exactly one normal row"):
+        Contact(N_EL, point_rows(tip, tip, np.stack([R[1], R[2]])),
+                tangential=point_rows(tip, tip, R[0][None]))
+
+
+def test_compliant_sticking_rows_share_a_node():
+    """Two sticking points side by side on the tip node (rigid tangential rows along the
+    beam would be redundant there): shear springs share the push equally and, with the
+    clamp, balance it."""
+    model, R = beam(7)
+    P, T = 120.0, 25.0
+    loads = transverse_load(model, R, N_EL // 2, P)
+    loads[0, -1, :3] += T * R[2]
+    tip = model.nodes[0, -1]
+
+    def pads(**kw):
+        return [Contact(N_EL, point_rows(tip + z * R[2], tip, R[1][None]),
+                        tangential=point_rows(tip + z * R[2], tip, np.stack([R[0], R[2]])),
+                        **kw) for z in (0.01, -0.01)]
+
+    sol = solve_chain(model, E, loads, [Clamp(0)] + pads(tangential_stiffness=2e4))
+    clamp, a, b = sol.support_reactions
+    assert a.active[0].all() and b.active[0].all()
+    np.testing.assert_allclose(a.values[0, 2], b.values[0, 2], rtol=1e-9)
+    np.testing.assert_allclose(a.values[0, 2] + b.values[0, 2] + clamp.values[0, :3] @ R[2],
+                               -T, rtol=1e-9)
+    assert a.values[0, 2] < 0.0
