@@ -48,6 +48,10 @@ on every solve without active bounds (osqp/osqp issue #785).
 multipliers like rigid rows but belong to the active set only while their contact's
 normal row does (``_SupportTable.tie``); the QP guesses the frictionless normal contacts,
 and the exact active-set loop carries the tangential rows along with their contacts.
+Sticking is not a convex law, and a posture may have no consistent set (holding a
+contact's tangential rows pulls its normal row open; releasing it lets it penetrate):
+its contacts then slide (their tangential rows stay inactive), which the reactions'
+``active`` flags show.
 
 *Rigid rows and floating chains.* When no clamp holds the chain (the lower body),
 ``K`` alone is singular. Each rigid row is then also added as ``ρ c cᵀ`` (``ρ`` of the
@@ -689,7 +693,8 @@ class _Mechanism(Exception):
 
 
 def _tied(active: np.ndarray, tie: np.ndarray) -> np.ndarray:
-    """``active`` with every sticking row following its contact's normal row."""
+    """``active`` with every sticking row following its contact's normal row (``tie``
+    < 0: a row not tied, left as it is)."""
     out = active.copy()
     t = tie >= 0
     out[t] = active[tie[t]]
@@ -752,6 +757,29 @@ def _active_set(solve_active, kind: np.ndarray, tie: np.ndarray, active0: np.nda
         active = _tied(proposal, tie)
     raise NumericalError(f"posture {posture}: the contact active set did not converge in "
                          f"{ACTIVE_SET_MAX_ITER} iterations")
+
+
+def _active_set_or_slip(solve_active, kind: np.ndarray, tie: np.ndarray, active0: np.ndarray,
+                        posture: int):
+    """:func:`_active_set` with sticking rows tied to their contacts.
+
+    Sticking is not a convex law: holding a contact's tangential rows can pull its
+    normal row open, and opening it let it penetrate, so a posture may have several
+    consistent sets or none, and which one the loop finds depends on where it starts.
+    To make the answer one, whatever ``active0`` (the route's guess) was, it starts from
+    the contacts of the frictionless solution (unique: a convex QP), then, failing that,
+    with every contact closed. When neither gives a consistent set the contacts slide:
+    the frictionless solution (tangential rows inactive) is returned."""
+    if not np.any(tie >= 0):
+        return _active_set(solve_active, kind, tie, active0, posture)
+    sliding = _active_set(solve_active, kind, np.where(tie >= 0, -2, tie), active0, posture)
+    contact = (kind == 1) | (kind == 2)
+    for start in (sliding[3] & contact, contact.copy()):
+        try:
+            return _active_set(solve_active, kind, tie, start, posture)
+        except NumericalError:
+            continue
+    return sliding
 
 
 def _flip_worst(active: np.ndarray, score: np.ndarray) -> np.ndarray:
@@ -962,8 +990,8 @@ def solve_chain(model: ChainModel, E, loads, supports=(), *, qp_solver: str = "o
                 else:
                     guess = (np.einsum("rs,s->r", Wt[p], nu[p]) + qt[p]) < 0.0
                 guess &= contact
-                nu[p], _, _, active[p] = _active_set(_condensed_active(Wt[p], qt[p], p),
-                                                     table.kind, table.tie, guess, p)
+                nu[p], _, _, active[p] = _active_set_or_slip(
+                    _condensed_active(Wt[p], qt[p], p), table.kind, table.tie, guess, p)
         uv = u0 + np.einsum("pDr,pr->pD", G, nu)
         base = _assemble(model, E, table) if bad.any() else None   # unscaled, rare path
         for p in np.flatnonzero(bad):
@@ -1078,7 +1106,7 @@ def _floating_posture(base_p, u, f_p, B_p, table, p, qp_solver):
     guess = np.zeros(r, dtype=bool)
     if qp_solver == "osqp":
         guess = _primal_guess(base_p, u, f_p, B_p, kind, gap, comp)
-    nu, _, uu, active = _active_set(solve_active, kind, table.tie, guess, p)
+    nu, _, uu, active = _active_set_or_slip(solve_active, kind, table.tie, guess, p)
     return uu, nu, active
 
 

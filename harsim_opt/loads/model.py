@@ -71,7 +71,8 @@ class Support:
     (elastic, or a compliant contact); ``gap`` m between the point and a contact surface.
     ``friction`` (a contact's coefficient μ, 0 = frictionless): a contact with μ > 0 sticks
     while pressed (no slip: the point is held in the surface plane too), and the evaluator
-    warns where the tangential force it needs exceeds μ times the normal force.
+    warns where the tangential force it needs exceeds μ times the normal force. Where no
+    equilibrium keeps every pressed sticking contact stuck, they slide (frictionless).
     """
 
     segment: str

@@ -328,3 +328,50 @@ def test_compliant_sticking_rows_share_a_node():
     np.testing.assert_allclose(a.values[0, 2] + b.values[0, 2] + clamp.values[0, :3] @ R[2],
                                -T, rtol=1e-9)
     assert a.values[0, 2] < 0.0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_sticking_law_holds_on_random_chains(seed):
+    """Random clamped chains with sticking contacts (rigid and shear-compliant): each
+    contact is open (no force on any row, gap >= 0) or closed (normal force >= 0, no
+    normal gap) and then sticks (tangential rows held: no slip, or the spring law) or,
+    where no sticking equilibrium exists, slides (no tangential force); both routes to
+    the active set agree."""
+    rng = np.random.default_rng(300 + seed)
+    n, N = 5, 10
+    model = random_chain(rng, n, N)
+    supports = [Clamp(0)]
+    for i, node in enumerate(rng.choice(np.arange(2, N), size=4, replace=False)):
+        x = model.nodes[:, node]
+        normal = rng.normal(size=3)
+        t1 = np.cross(normal, rng.normal(size=3))
+        t2 = np.cross(normal, t1)
+        point = x + rng.normal(scale=0.01, size=3)
+        supports.append(Contact(int(node), point_rows(point, x, normal[None]),
+                                tangential=point_rows(point, x, np.stack([t1, t2])),
+                                tangential_stiffness=None if i % 2 else 5e4,
+                                gap=rng.uniform(0.0, 1e-6, size=(n, 1))))
+    loads = rng.normal(scale=30.0, size=(n, N, 6))
+    a = solve_chain(model, 1e8, loads, supports, qp_solver="osqp")
+    b = solve_chain(model, 1e8, loads, supports, qp_solver="active-set")
+    np.testing.assert_allclose(a.displacements, b.displacements, rtol=0,
+                               atol=1e-10 * np.abs(a.displacements).max())
+    force_scale = np.abs(loads).max()
+    stuck = slid = 0
+    for s, r in zip(supports[1:], a.support_reactions[1:], strict=True):
+        gap = r.row_displacements[:, 0] + s.g[:, 0]
+        on, stick = r.active[:, 0], r.active[:, 1]
+        np.testing.assert_array_equal(r.active[:, 1], r.active[:, 2])
+        assert not np.any(stick & ~on)
+        np.testing.assert_array_equal(r.values[~on], 0.0)
+        assert np.all(gap[~on] >= -1e-12)
+        assert np.all(r.values[on, 0] >= -1e-9 * force_scale)
+        np.testing.assert_allclose(gap[on], 0.0, atol=1e-12)
+        slip = r.row_displacements[stick, 1:]
+        held = (np.zeros_like(slip) if s.tangential_stiffness is None
+                else -r.values[stick, 1:] / s.tangential_stiffness)
+        np.testing.assert_allclose(slip, held, atol=1e-12)
+        np.testing.assert_array_equal(r.values[on & ~stick, 1:], 0.0)
+        stuck += int(stick.sum())
+        slid += int((on & ~stick).sum())
+    assert stuck > 0
