@@ -22,6 +22,7 @@ from harsim_opt.body import (
 )
 from harsim_opt.constants import GRAVITY
 from harsim_opt.environment import Crate, Seat, Table, Workplace
+from harsim_opt.errors import InputError
 from harsim_opt.loads.model import PointLoad, Support
 from harsim_opt.posture import (
     HandTarget,
@@ -401,3 +402,24 @@ def test_table_heights_2mm_apart_give_neighbouring_optima():
         merits.append(PosturePredictor(sk, wp).solve(task).merit)
     assert np.all(np.isfinite(merits))
     assert np.max(np.abs(np.diff(merits))) < 0.05, merits
+
+
+def test_rests_that_carry_nothing_neither_support_nor_balance(sk):
+    """``support = false`` places a part without load: no support for the evaluator, no
+    corner of the balance polygon and, for the feet, no floor under them; a rest's
+    friction reaches its support."""
+    wp = Workplace(seat=Seat(height=0.45, position=[0.0, 0.0], backrest_height=None))
+    placed = Task(stance="sitting", rests=(Rest("ischia", "seat.pan", friction=0.4),
+                                           Rest("feet", "floor.top", support=False)))
+    r = predict_posture(sk, placed, wp)
+    assert not r.feet_on_floor
+    assert {s.label: s.friction for s in r.supports} == {"seat_l on seat.pan": 0.4,
+                                                         "seat_r on seat.pan": 0.4}
+    assert r.support_polygon[:, 0].max() < 0.0  # the ischia alone, on the pan (x < 0)
+    lifted = Task(stance="sitting", rests=(Rest("ischia", "seat.pan", support=False),
+                                           Rest("feet", "floor.top")))
+    r = predict_posture(sk, lifted, wp)
+    assert r.feet_on_floor and not r.supports
+    assert r.support_polygon[:, 0].min() > 0.1  # the feet, in front of the seat's edge
+    with pytest.raises(InputError, match="friction"):
+        Rest("ischia", "seat.pan", friction=-1.0)
