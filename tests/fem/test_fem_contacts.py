@@ -140,6 +140,19 @@ def test_floating_beam_on_cushions():
                                r1 / 9e3, rtol=1e-9)
 
 
+def both_routes(model, loads, supports, E=1e8):
+    """The chain solved with both active-set guesses (OSQP and the slack-based one),
+    which must agree; returns the OSQP route's solution."""
+    a = solve_chain(model, E, loads, supports, qp_solver="osqp")
+    b = solve_chain(model, E, loads, supports, qp_solver="active-set")
+    np.testing.assert_allclose(a.displacements, b.displacements, rtol=0,
+                               atol=1e-10 * np.abs(a.displacements).max())
+    for ra, rb in zip(a.support_reactions, b.support_reactions, strict=True):
+        if ra.active is not None:
+            np.testing.assert_array_equal(ra.active, rb.active)
+    return a
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_osqp_and_active_set_routes_agree(seed):
     rng = np.random.default_rng(100 + seed)
@@ -150,13 +163,7 @@ def test_osqp_and_active_set_routes_agree(seed):
         x = model.nodes[:, node]
         supports.append(Contact(int(node), point_rows(x + 0.02, x, rng.normal(size=(2, 3))),
                                 gap=rng.uniform(0.0, 1e-6, size=(n, 2))))
-    loads = rng.normal(scale=30.0, size=(n, N, 6))
-    a = solve_chain(model, 1e8, loads, supports, qp_solver="osqp")
-    b = solve_chain(model, 1e8, loads, supports, qp_solver="active-set")
-    np.testing.assert_allclose(a.displacements, b.displacements, rtol=0,
-                               atol=1e-10 * np.abs(a.displacements).max())
-    for ra, rb in zip(a.support_reactions[1:], b.support_reactions[1:], strict=True):
-        np.testing.assert_array_equal(ra.active, rb.active)
+    both_routes(model, rng.normal(scale=30.0, size=(n, N, 6)), supports)
 
 
 def reference_qp(model, E, loads, supports):
@@ -352,10 +359,7 @@ def test_sticking_law_holds_on_random_chains(seed):
                                 tangential_stiffness=None if i % 2 else 5e4,
                                 gap=rng.uniform(0.0, 1e-6, size=(n, 1))))
     loads = rng.normal(scale=30.0, size=(n, N, 6))
-    a = solve_chain(model, 1e8, loads, supports, qp_solver="osqp")
-    b = solve_chain(model, 1e8, loads, supports, qp_solver="active-set")
-    np.testing.assert_allclose(a.displacements, b.displacements, rtol=0,
-                               atol=1e-10 * np.abs(a.displacements).max())
+    a = both_routes(model, loads, supports)
     force_scale = np.abs(loads).max()
     stuck = slid = 0
     for s, r in zip(supports[1:], a.support_reactions[1:], strict=True):
