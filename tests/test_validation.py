@@ -4,6 +4,7 @@ for every pressure model and the leave-one-out error of the calibrated one."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +58,10 @@ def test_validate_command_json(capsys, tmp_path):
     assert {"case", "activity", "predicted_MPa", "measured_MPa", "harsim_MPa"} <= set(
         data["cases"][0])
     assert data["cases"][0]["harsim_MPa"] == 0.46 and data["cases"][0]["measured_MPa"] == 0.48
+    html = page.read_text(encoding="utf-8")
+    assert "Predicted postures" in html
+    titles = re.findall(r'"text":"([^"]*): L4\\u002fL5 -?\d+ N', html)  # one per case file
+    assert len(titles) == 11 and "Case 10: body lifting by arm support" in titles
 
 
 def test_predictions_keep_the_in_vivo_ordering(result):

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pandas as pd
 
+from ..names import LEVELS
+from ..report.evaluation import mannequin_figure
 from ..report.io import write_atomic
 
 
@@ -100,6 +102,18 @@ def validation_page(result) -> str:
             f"{100 * th['relative_error']:+.0f} %."),
                   Table(pd.DataFrame(th["table4"]),
                         caption="Against HARSIM's Table 4 (MPa).")]
+    if result.views:
+        items.append(Heading("Predicted postures"))
+        items.append(Paragraph("Each case's posture as the model predicts it from the task "
+                               "(the support forces as green arrows); where a case is far "
+                               "off, the posture often shows why.", note=True))
+        k = LEVELS.index("L4/L5")
+        for title, skeleton, ev in result.views:
+            fig = mannequin_figure(skeleton, ev.q, ev)
+            fig.update_layout(height=420, title=f"{title}: L4/L5 {ev.compression[0, k]:.0f} N, "
+                                                f"{ev.bending[0, k]:.0f} N·m, "
+                                                f"{ev.idp[0, k] / 1e6:.2f} MPa")
+            items.append(fig)
     v = result.metrics[m]
     summary = [f"Ten in-vivo activities at L4/L5, {m} model: MAE {v['mae_MPa']:.3f} MPa, "
                f"RMSE {v['rmse_MPa']:.3f} MPa, r {v['r']:.3f}. HARSIM's own: MAE "

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..body import build_skeleton
 from ..errors import InputError
 from ..names import LEVELS, ZONES
 from ..pressure import MODELS, disc_areas, intradiscal_pressure
@@ -40,7 +41,8 @@ class ValidationResult:
     for every model ``<model>_MPa``, ``measured_MPa``, ``harsim_MPa``, L4/L5
     ``compression_N`` and ``bending_Nm``, ``warnings``); ``metrics``: per model ``mae_MPa``,
     ``rmse_MPa``, ``r`` (and the leave-one-out figures of the calibrated model);
-    ``table3``: case 2 level by level; ``thoracic``: the sitting 20 kg case.
+    ``table3``: case 2 level by level; ``thoracic``: the sitting 20 kg case; ``views``:
+    per case file ``(title, skeleton, evaluation)``, for the report's posture figures.
     """
 
     cases: pd.DataFrame
@@ -49,6 +51,7 @@ class ValidationResult:
     table3: pd.DataFrame | None
     thoracic: dict | None
     main_model: str
+    views: tuple = ()
 
     def to_dict(self) -> dict:
         m = self.main_model
@@ -107,11 +110,13 @@ def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "ha
     if not files:
         raise InputError("validation folder", str(folder), "holds no .toml case files")
     t2 = table2().set_index("case")
-    rows, case2, thoracic = [], None, None
+    rows, case2, thoracic, views = [], None, None, []
     for path in files:
         scenario = load_scenario(path)
         meta = scenario.validation or {}
-        ev, _ = evaluate_scenario(scenario)
+        sk = build_skeleton(scenario.subject)
+        ev, _ = evaluate_scenario(scenario, sk)
+        views.append((scenario.title or path.stem, sk, ev))
         k = LEVELS.index(LEVEL)
         if meta.get("kind") == "thoracic":
             thoracic = _thoracic(ev, scenario, path)
@@ -143,7 +148,8 @@ def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "ha
                          **{f"loo_{k}": v for k, v in
                             metrics(cases.calibrated_loo_MPa, cases.measured_MPa).items()}}
     out["harsim_paper"] = metrics(cases.harsim_MPa, cases.measured_MPa)
-    return ValidationResult(cases, out, calibration, case2, thoracic, main_model)
+    return ValidationResult(cases, out, calibration, case2, thoracic, main_model,
+                            tuple(views))
 
 
 def _vertebra_areas(scenario):
