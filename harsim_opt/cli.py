@@ -137,7 +137,9 @@ def _add_validate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cases", default="studies/validation",
                    help="folder of validation case files (default studies/validation)")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
-    p.add_argument("--report", metavar="PATH", help="also write the comparison as an interactive page (with each case's posture)")
+    p.add_argument("--report", metavar="PATH",
+                   help="also write the comparison as an interactive page (with each "
+                        "case's posture)")
 
 
 @command("validate", "rerun the in-vivo validation: L4/L5 IDP of ten activities, thoracic case")
