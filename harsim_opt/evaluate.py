@@ -110,7 +110,9 @@ _COP_TOLERANCE = 1e-6
 @dataclass(frozen=True)
 class SupportResult:
     """A support's reaction on the body: ``force`` N and ``moment`` N·m (world axes) at
-    ``point`` (world, m), each ``(n, 3)``; ``active (n,)`` False where a contact opened."""
+    ``point`` (world, m), each ``(n, 3)``; ``active (n,)`` False where a contact opened;
+    ``sliding (n,)`` True where a closed sticking contact slides instead (no equilibrium
+    keeps every sticking contact stuck; None for other supports)."""
 
     label: str
     segment: str
@@ -119,6 +121,7 @@ class SupportResult:
     force: np.ndarray
     moment: np.ndarray
     active: np.ndarray
+    sliding: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -347,17 +350,19 @@ def _fem_support(s: Support, node, rows_of):
 
 
 def _support_results(supports, reactions, points, seg) -> list[SupportResult]:
-    """Row forces back to a force and a moment at each support point."""
+    """Row forces back to a force and a moment at each support point (a contact is active
+    where its normal row is closed)."""
     out = []
     for i, (s, r) in enumerate(zip(supports, reactions, strict=True)):
         pushes = np.concatenate([s.directions, s.tangents])  # rows carrying a force
         nf = len(pushes)
         force = r.values[:, :nf] @ pushes
         moment = r.values[:, nf:] @ s.moments if len(s.moments) else np.zeros_like(force)
-        active = (r.active.any(axis=1) if r.active is not None
-                  else np.ones(len(force), bool))
+        active = r.active[:, 0] if r.active is not None else np.ones(len(force), bool)
+        sliding = (active & ~r.active[:, -1] if isinstance(r.support, Contact)
+                   and r.support.sticking else None)
         out.append(SupportResult(s.label or f"{s.kind} on {s.segment}", SEGMENTS[seg[i]],
-                                 s.kind, points[:, i], force, moment, active))
+                                 s.kind, points[:, i], force, moment, active, sliding))
     return out
 
 
@@ -441,6 +446,10 @@ def _slip_warnings(supports, results) -> list[PostureWarning]:
     for s, r in zip(supports, results, strict=True):
         if not s.friction:
             continue
+        if r.sliding is not None:
+            out += [PostureWarning(f"{r.label} slides: no equilibrium keeps every sticking "
+                                   "contact stuck, so it pushes along its normal only", int(k))
+                    for k in np.flatnonzero(r.sliding)]
         normal = r.force @ s.directions[0]
         tangential = np.linalg.norm(r.force - normal[:, None] * s.directions[0], axis=-1)
         need = tangential / np.maximum(normal, 1e-12)

@@ -293,3 +293,24 @@ def test_friction_only_on_contacts():
     t = Support("pelvis", "contact", [[0, 0.6, 0.8]], friction=0.5).tangents
     np.testing.assert_allclose(t @ t.T, np.eye(2), atol=1e-12)
     np.testing.assert_allclose(t @ [0, 0.6, 0.8], 0.0, atol=1e-12)
+
+
+def test_sticking_contacts_that_cannot_all_stick_slide_and_say_so():
+    """A reclined body held by a sticking backrest, seat and hands, pushed about: no
+    equilibrium keeps every contact stuck, so they slide (push along their normals only),
+    each with a warning, and the whole body still balances."""
+    back = Support("T8", "contact", BACKREST.directions, point=BACKREST.point,
+                   label="backrest", friction=0.5)
+    seat = [Support("pelvis", "contact", [[0, 0, 1.0]], point=p, friction=0.5, label=p)
+            for p in ("seat_l", "seat_r")]
+    hands = [Support(f"hand_{s}", "contact", [[0, 0, 1.0]], point=f"grip_{s}",
+                     friction=0.5, label=f"hand {s}") for s in "lr"]
+    loads = [PointLoad("hand_l", [-103.1, 31.6, 34.4], "grip_l"),
+             PointLoad("T4", [55.7, -94.7, -52.9]), PointLoad("head", [-34.9, -93.6, 139.1])]
+    ev = evaluate(SK, _reclined(), loads, [back] + seat + hands)
+    slid = [r for r in ev.supports if r.sliding is not None and r.sliding[0]]
+    assert slid and all(any(f"{r.label} slides" in str(w) for w in ev.warnings) for r in slid)
+    for r in slid:
+        normal = next(s for s in [back] + seat + hands if s.label == r.label).directions[0]
+        np.testing.assert_allclose(np.cross(r.force[0], normal), 0.0, atol=1e-9)
+    assert np.abs(ev.equilibrium_residual).max() < 1e-9

@@ -314,6 +314,11 @@ class _Rows:
     c_full: np.ndarray          # (n, r, kd) as given
 
 
+def _is_contact(kind: np.ndarray) -> np.ndarray:
+    """True for the unilateral (normal) rows of contacts, rigid or cushioned."""
+    return (kind == 1) | (kind == 2)
+
+
 @dataclass
 class _SupportTable:
     clamps: list                # (index, Clamp)
@@ -339,7 +344,7 @@ class _SupportTable:
     @property
     def contact(self) -> np.ndarray:
         """``(r,)`` True for the unilateral (normal) contact rows."""
-        return (self.kind == 1) | (self.kind == 2)
+        return _is_contact(self.kind)
 
 
 def _prepare_supports(supports, model: ChainModel) -> _SupportTable:
@@ -713,7 +718,7 @@ def _active_set(solve_active, kind: np.ndarray, tie: np.ndarray, active0: np.nda
     cycling or when the update leaves a mechanism. Returns ``(nu, s, extra, active)`` of
     the converged set.
     """
-    contact = (kind == 1) | (kind == 2)
+    contact = _is_contact(kind)
     active = _tied(active0 | (kind == 0), tie)
     seen: set[bytes] = set()
     f_scale = s_scale = _TINY
@@ -727,7 +732,7 @@ def _active_set(solve_active, kind: np.ndarray, tie: np.ndarray, active0: np.nda
             if prev is None:
                 if not tried_closed and not active.all():
                     tried_closed = True          # start again with every contact closed
-                    active = np.ones_like(active)
+                    active = _tied(kind != 3, tie)  # (its sticking rows as the contacts)
                     continue
                 raise StructureError(f"posture {posture}: the structure is a mechanism even "
                                      "with its contacts closed") from None
@@ -751,10 +756,14 @@ def _active_set(solve_active, kind: np.ndarray, tie: np.ndarray, active0: np.nda
         proposal = active.copy()
         proposal[lam_viol] = False
         proposal[gap_viol] = True
+        proposal = _tied(proposal, tie)
         if proposal.tobytes() in seen:
             # Cycling: flip only the most violated row (Murty's rule, finite for W ≻ 0).
-            proposal = _flip_worst(active, score)
-        active = _tied(proposal, tie)
+            proposal = _tied(_flip_worst(active, score), tie)
+            if proposal.tobytes() in seen and np.any(tie >= 0):
+                # sticking (not convex): no consistent set is reached from this start
+                raise NumericalError(f"posture {posture}: the sticking active set cycles")
+        active = proposal
     raise NumericalError(f"posture {posture}: the contact active set did not converge in "
                          f"{ACTIVE_SET_MAX_ITER} iterations")
 
@@ -769,16 +778,25 @@ def _active_set_or_slip(solve_active, kind: np.ndarray, tie: np.ndarray, active0
     To make the answer one, whatever ``active0`` (the route's guess) was, it starts from
     the contacts of the frictionless solution (unique: a convex QP), then, failing that,
     with every contact closed. When neither gives a consistent set the contacts slide:
-    the frictionless solution (tangential rows inactive) is returned."""
+    the frictionless solution (tangential rows inactive) is returned. A structure that
+    only friction holds (frictionless, a mechanism) starts with every contact closed."""
     if not np.any(tie >= 0):
         return _active_set(solve_active, kind, tie, active0, posture)
-    sliding = _active_set(solve_active, kind, np.where(tie >= 0, -2, tie), active0, posture)
-    contact = (kind == 1) | (kind == 2)
-    for start in (sliding[3] & contact, contact.copy()):
+    contact = _is_contact(kind)
+    try:
+        sliding = _active_set(solve_active, kind, np.where(tie >= 0, -2, tie), active0,
+                              posture)
+        starts = (sliding[3] & contact, contact.copy())
+    except StructureError:
+        sliding, starts = None, (contact.copy(),)
+    for start in starts:
         try:
             return _active_set(solve_active, kind, tie, start, posture)
         except NumericalError:
             continue
+    if sliding is None:
+        raise NumericalError(f"posture {posture}: no consistent set of sticking contacts, "
+                             "and without friction the structure is a mechanism")
     return sliding
 
 
@@ -828,8 +846,9 @@ class SupportReaction:
     row_displacements : numpy.ndarray
         ``(n, r)`` ``c·u`` (m or rad); zero for a clamp.
     active : numpy.ndarray or None
-        ``(n, r)`` True where a contact is closed (in the final active set); None for
-        other supports.
+        ``(n, r)`` True where a contact's row is in the final active set: its normal row
+        where the contact is closed, its tangential rows where it also sticks (a closed
+        contact whose tangential rows are not active slides); None for other supports.
     """
 
     support: object
@@ -965,8 +984,10 @@ def solve_chain(model: ChainModel, E, loads, supports=(), *, qp_solver: str = "o
         nu[good] = _rigid_only(Wt[good], qt[good], table.kind, np.flatnonzero(good))
         todo = good & ~_complementary(Wt, qt, nu, table.kind, active)
         contact = table.contact
-        if todo.any():
+        if todo.any() and not np.any(table.kind == 3):
             # Second batched candidate: every contact closed (e.g. a pressed backrest).
+            # Not with sticking rows: their answer must come from the frictionless
+            # solution's contacts (see _active_set_or_slip), whatever the batch.
             idx = np.flatnonzero(todo)
             closed = _closed_candidate(Wt[idx], qt[idx])
             if closed is not None:
@@ -1006,7 +1027,7 @@ def _complementary(Wt, qt, nu, kind, active) -> np.ndarray:
     s_scale = np.maximum(np.abs(slack).max(axis=1, initial=0.0),
                          np.abs(qt).max(axis=1, initial=0.0))
     f_scale = np.maximum(np.abs(nu).max(axis=1, initial=0.0), _TINY)
-    contact = (kind == 1) | (kind == 2)
+    contact = _is_contact(kind)
     gap_ok = slack >= -ACTIVE_SET_RTOL * s_scale[:, None]
     force_ok = nu >= -ACTIVE_SET_RTOL * f_scale[:, None]
     ok = np.where(active, force_ok, gap_ok) | ~contact
@@ -1141,7 +1162,7 @@ def _primal_guess(base_p, u, f_p, B_p, kind, gap, comp) -> np.ndarray:
                                    osqp.SolverStatus.OSQP_SOLVED_INACCURATE):
         return np.zeros(kind.size, dtype=bool)
     lam = -res.y
-    return ((kind == 1) | (kind == 2)) & (lam > 1e-6 * max(np.abs(lam).max(), _TINY))
+    return _is_contact(kind) & (lam > 1e-6 * max(np.abs(lam).max(), _TINY))
 
 
 def _finish(model, E, f, table, disp, nu, active) -> ChainSolution:

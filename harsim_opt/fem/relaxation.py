@@ -9,15 +9,16 @@ does not depend on the frame.
 Closed form
 -----------
 When every stiffness of the model scales with ``E`` (no :class:`Spring`, contacts rigid
-and touching, ``gap = 0``), ``K(E) = E K₁`` and every displacement scales as ``1/E``
-while the forces do not change (the contact active set included). One solve at ``E0``
-then gives the relaxed modulus exactly::
+and touching, ``gap = 0``, their sticking rows rigid), ``K(E) = E K₁`` and every
+displacement scales as ``1/E`` while the forces do not change (the contact active set
+included). One solve at ``E0`` then gives the relaxed modulus exactly::
 
     E* = E0 · max(max|u| / max_disp, max|θ| / max_rot).
 
 Root finding
 ------------
-Springs and cushions of their own stiffness (or contact gaps) break the scaling. The
+Springs, cushions and contact shear springs of their own stiffness (or contact gaps)
+break the scaling. The
 deformation ratio ``φ(E) = max(max|u|/max_disp, max|θ|/max_rot)`` is then followed
 like the paper's procedure: ``E`` is reduced from ``E0`` in steps of ``SCAN_FACTOR``
 until ``φ >= 1`` (so the first crossing below ``E0`` is found, not just any root), and
@@ -95,7 +96,8 @@ def _scales_with_E(supports) -> bool:
     for s in supports:
         if isinstance(s, Spring):
             return False
-        if isinstance(s, Contact) and (s.compliant or np.any(s.g != 0.0)):
+        if isinstance(s, Contact) and (s.compliant or np.any(s.g != 0.0)
+                                       or s.tangential_stiffness is not None):
             return False
     return True
 
@@ -125,7 +127,8 @@ def relax_modulus(model: ChainModel, loads, supports=(), *, E0: float = E_START,
     method : {"auto", "closed-form", "batched", "brentq"}
         ``auto`` uses the closed form when every stiffness scales with ``E`` and the
         batched root finder otherwise; ``closed-form`` insists on it (InputError if the
-        model has springs, cushions or gaps); ``brentq`` is the per-posture reference.
+        model has springs, cushions, shear springs or gaps); ``brentq`` is the per-posture
+        reference.
     qp_solver : str
         Passed to :func:`solve_chain`.
 
@@ -147,7 +150,8 @@ def relax_modulus(model: ChainModel, loads, supports=(), *, E0: float = E_START,
     closed = _scales_with_E(supports)
     if method == "closed-form" and not closed:
         raise InputError("method", method, "the closed form needs every stiffness to scale "
-                         "with E: no Spring, no cushion, no contact gap")
+                         "with E: no Spring, no cushion, no contact shear spring, no "
+                         "contact gap")
 
     def ratio_of(sol):
         md, mr = deformation(sol)

@@ -350,6 +350,11 @@ class Contact(_RowSupport):
                 raise InputError("Contact.rows", self.coeffs.shape,
                                  "a contact with tangential rows has exactly one normal row")
             _, t = _normalise_rows("Contact.tangential", self.node, self.tangential)
+            if 1 not in (self.coeffs.shape[0], t.shape[0]) and \
+                    self.coeffs.shape[0] != t.shape[0]:
+                raise InputError("Contact.tangential.shape", t.shape,
+                                 f"its posture axis must be 1 or {self.coeffs.shape[0]}, as "
+                                 "the normal row's")
             b = max(self.coeffs.shape[0], t.shape[0])
             both = np.concatenate([np.broadcast_to(self.coeffs, (b,) + self.coeffs.shape[1:]),
                                    np.broadcast_to(t, (b,) + t.shape[1:])], axis=1)

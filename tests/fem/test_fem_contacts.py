@@ -8,7 +8,7 @@ import pytest
 from conftest import band_to_dense, random_chain
 from scipy.spatial.transform import Rotation
 
-from harsim_opt.errors import StructureError
+from harsim_opt.errors import NumericalError, StructureError
 from harsim_opt.fem import (
     ChainModel,
     Clamp,
@@ -379,3 +379,34 @@ def test_sticking_law_holds_on_random_chains(seed):
         stuck += int(stick.sum())
         slid += int((on & ~stick).sum())
     assert stuck > 0
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_floating_beams_on_sticking_contacts_keep_the_law(seed):
+    """Unclamped beams held by four sticking contacts with tilted normals, pushed about:
+    when they stand, an open contact carries nothing on any row and a sticking row is
+    never held without its closed contact, the same by both routes; when no set of
+    contacts can hold them, both routes say so."""
+    rng = np.random.default_rng(seed)
+    model, R = beam(seed % 7)
+    supports = []
+    for node in rng.choice(N_EL + 1, size=4, replace=False):
+        at = model.nodes[0, node]
+        x = at + rng.normal(scale=0.02) * R[2]
+        normal = R[1] + 0.3 * rng.normal(size=3)
+        supports.append(Contact(int(node), point_rows(x, at, normal[None]),
+                                tangential=point_rows(x, at, np.stack([R[0], R[2]]))))
+    loads = np.zeros((1, model.n_nodes, 6))
+    loads[0, :, :3] = rng.normal(scale=20, size=(model.n_nodes, 3)) - 30 * R[1]
+    try:
+        sol = both_routes(model, loads, supports)
+    except (StructureError, NumericalError):
+        for route in ("osqp", "active-set"):
+            with pytest.raises((StructureError, NumericalError)):
+                solve_chain(model, 1e8, loads, supports, qp_solver=route)
+        return
+    for r in sol.support_reactions:
+        on = r.active[0, 0]
+        assert not (r.active[0, 1:].any() and not on)
+        if not on:
+            np.testing.assert_array_equal(r.values[0], 0.0)
