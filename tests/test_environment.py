@@ -170,6 +170,11 @@ def test_seat_backrest_recline_and_armrests():
     assert s["armrest_l"].centre[1] > 0 > s["armrest_r"].centre[1]
     assert not seat.obstacle_for  # the body rests on seats through its rests
     assert "backrest" not in Seat(backrest_height=None).surfaces()
+    # armrests run forward from the pan's rear edge, as long as asked
+    pad = Seat(pan_depth=0.42, armrests=0.2, armrest_length=0.40,
+               position=[0.0, 0.0]).surfaces()["armrest_l"]
+    assert pad.centre[0] - pad.half_extent[0] == pytest.approx(-0.42)
+    assert 2 * pad.half_extent[0] == pytest.approx(0.40)
 
 
 def test_crate_handles_mass_and_centre():
