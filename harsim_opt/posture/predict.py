@@ -37,10 +37,15 @@ Design choices, each forced by a measurement on the lifting and table tasks:
   prediction whose weighted step fell below :attr:`Settings.exact_step`), the task rows
   are equality constraints and the curvature is the Lagrangian's Hessian: the
   discomfort's plus ``Σ y·∇²p`` with ``y`` the QP's multipliers of the task rows, of the
-  feet equalities and of the balance rows (a centre-of-mass Hessian,
-  :meth:`.fastkin.Kinematics.com_hessian`); a warm start takes the previous
+  feet equalities, of the balance rows (a centre-of-mass Hessian,
+  :meth:`.fastkin.Kinematics.com_hessian`) and of the clearance rows (the obstacle's
+  normal times the multiplier, at the point kept clear); a warm start takes the previous
   prediction's multipliers. Steps then converge quadratically: 3 iterations per warm
-  sweep point (errors ~3e-2, 6e-4, 4e-7 rad). Two details were needed for that: (1) the
+  sweep point (errors ~3e-2, 6e-4, 4e-7 rad). Without the clearance rows' share a target
+  next to a table top (fingertips or forearms touching it) converged linearly and often
+  left the exact form: of 78 cold predictions of a table sweep (6 persons, 0.60-1.20 m)
+  22 ran to the iteration cap, 17 with it (median 15.5 iterations instead of 21.5, 17 s
+  instead of 22 s). Two details were needed for the quadratic convergence: (1) the
   Hessian is indefinite (eigenvalues down to -1 from the feet's reactions) and its
   projection onto the semidefinite cone bent the step, so ``ρ GᵀG`` of the equality rows
   (tasks and feet, ``ρ = 0.3 w``) is added, which changes no step (``G dz`` is fixed) and
@@ -323,10 +328,11 @@ class PosturePredictor:
         s = self.settings
         prob = self._problem(task, workplace, strategy)
         z = prob.start(start, seed)
-        y: dict[str, np.ndarray] = {}  # multipliers of the exact form (tasks, balance)
+        y: dict[str, np.ndarray] = {}  # multipliers of the exact form (tasks, balance,
+        #                                clearance)
         if isinstance(start, PosturePrediction) and start.multipliers:
             y = {k: np.array(v, float) for k, v in start.multipliers.items()}
-        prob.shifts = {k: v for k, v in y.items() if k != "balance"}
+        prob.shifts = {k: v for k, v in y.items() if k not in ("balance", "penetration")}
         statuses: list[str] = []
         status, converged, n_elastic, unfinished = "max_iterations", False, 0, 0
         fallback = None  # why the exact form was left

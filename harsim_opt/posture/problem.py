@@ -551,14 +551,21 @@ class TaskProblem:
     def exact_curvature(self, st: IterateState, terms: QPTerms, y: Mapping[str, np.ndarray],
                         penalties: Mapping[str, np.ndarray]) -> np.ndarray:
         """Curvature factor of the exact form: the Lagrangian's Hessian (the multipliers
-        ``y`` of the tasks, the feet and balance as forces) plus the ``penalties``
-        (:meth:`exact_penalties`)."""
+        ``y`` of the tasks, the feet, balance and the clearance rows as forces) plus the
+        ``penalties`` (:meth:`exact_penalties`)."""
         extra = np.zeros((self.rmap.n, self.rmap.n))
         for b in terms.blocks:
             rho = penalties.get(b.name)
             if rho is not None:
                 extra += (b.G.T * rho) @ b.G
         forces, com_force = self.task_forces(y), None
+        yp = y.get("penetration")
+        if yp is not None and len(yp) == len(self.pen):  # clearance rows' multipliers
+            for k, ob in enumerate(self.res.obstacles):
+                rows = [r for r, (ko, *_) in enumerate(self.pen) if ko == k]
+                idx = np.array([self.pen[r][1] for r in rows])
+                _, nrm = ob.primitive.distance_and_normal(st.points[idx])
+                np.add.at(forces, idx, yp[rows, None] * nrm)
         yb = y.get("balance")
         if yb is not None and st.balance_normals is not None:
             f = np.zeros(3)
@@ -577,7 +584,8 @@ class TaskProblem:
         share ``ρ G dz`` put back (the feet's, likewise, become the contact forces)."""
         out = {}
         for b in terms.blocks:
-            if b.name in self.task_weights or b.name in ("feet on floor", "balance"):
+            if b.name in self.task_weights or b.name in ("feet on floor", "balance",
+                                                          "penetration"):
                 v = np.asarray(duals.get(b.name, np.zeros(len(b.lower))), float)
                 rho = penalties.get(b.name)
                 out[b.name] = v if rho is None else v + rho * (b.G @ dz)
