@@ -54,9 +54,13 @@ Design choices, each forced by a measurement on the lifting and table tasks:
   a 1 cm move, and the convergence linear); (2) no such penalty on inequalities: on an
   inactive balance row it left a spurious multiplier that decayed linearly (14
   iterations for 5 cm steps instead of 3). Infeasible exact QPs (a target beyond reach,
-  or in conflict with a limit or balance), or exact steps that do not halve the target
-  error, hand over to the weighted form for the rest of the prediction, restarted where
-  the exact form was entered (posture and shifts) with as many iterations more: such
+  or in conflict with a limit or balance), or two exact steps in a row that do not halve
+  the target error (one is tolerated, :attr:`Settings.exact_patience`: a step onto a
+  newly active clearance row may not halve it; in the 78-prediction table sweep this cut
+  the cap hits from 17 to 12 and the time by ~10 %; tolerating two cut them to 8 but left
+  the P95 man at a 0.79 m table in his worse, bent-elbow basin), hand over to the
+  weighted form for the rest of the prediction, restarted where the exact form was
+  entered (posture and shifts) with as many iterations more: such
   tasks follow the weighted path and end as they did before the exact form, reported
   infeasible with their distances (continuing from the exact form's last posture with
   its multipliers as shifts settled at worse compromises: 3.2 cm instead of 6.7 mm for a
@@ -353,6 +357,7 @@ class PosturePredictor:
         if exact:
             lam = s.lm_exact
         budget = s.max_iterations
+        slow = 0  # consecutive exact steps that did not halve the target error
 
         def weighted(reason):
             """Leave the exact form for good: back to where it was entered, and on in the
@@ -420,7 +425,9 @@ class PosturePredictor:
                         and after < s.step_tolerance):
                     status, converged = "converged", True
                     break
-                if after > s.shift_progress * before and after > s.shift_tolerance:
+                slow = (slow + 1 if after > s.shift_progress * before
+                        and after > s.shift_tolerance else 0)
+                if slow > s.exact_patience:
                     weighted("no progress")  # e.g. a target just beyond reach
                     continue
                 last = size
