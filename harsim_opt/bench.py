@@ -81,10 +81,13 @@ def bench_fem(n: int = 10_000) -> None:
           lambda: relax_modulus(model, loads, [Clamp(0)]), repeat=1, per=n)
 
 
-def bench_posture(repeats: int = 3, step: float = 0.01) -> None:
+def bench_posture(repeats: int = 3, step: float = 0.01, population_step: float = 0.05
+                  ) -> None:
     """Posture prediction: a warm sweep over table height (each point starts from the
     previous solution on one predictor), cold table tasks, and cold crate lifts (stoop,
-    squat) on a fresh predictor. Standing P50 man; medians printed."""
+    squat) on a fresh predictor, standing P50 man, medians printed; then the main job's
+    task cold for its six persons at tables 0.60-1.20 m (hands 6 cm above the top, the
+    fingers clear of it), with how many predictions ran to the iteration cap."""
     import statistics
 
     from .anthropometry import Subject
@@ -135,12 +138,27 @@ def bench_posture(repeats: int = 3, step: float = 0.01) -> None:
             res.append(predict_posture(sk, Task.lift("crate"), wp, strategy=strategy))
             ts.append(time.perf_counter() - t0)
         summary(f"cold (lift a 20 kg crate, {strategy})", res, ts)
+    res, ts = [], []
+    for sex in ("female", "male"):
+        for pct in (5, 50, 95):
+            person = PosturePredictor(build_skeleton(Subject.from_percentiles(sex, pct, 50)))
+            for h in np.arange(0.60, 1.2001, population_step):
+                wp = Workplace(table=Table(height=h, depth=0.8, width=1.2,
+                                           position=np.array([0.2, 0.0])))
+                t = Task(targets=(HandTarget("grip_l", np.array([0.35, 0.12, h + 0.06])),
+                                  HandTarget("grip_r", np.array([0.35, -0.12, h + 0.06]))))
+                t0 = time.perf_counter()
+                res.append(person.solve(t, wp))
+                ts.append(time.perf_counter() - t0)
+    capped = sum(r.status == "max_iterations" for r in res)
+    summary("cold (workstation task, 6 persons)", res, ts)
+    print(f"  {'':<40s} total {sum(ts):6.1f} s for {len(res)}, {capped} at the iteration cap")
 
 
 SUITES: dict[str, Callable[..., None]] = {"evaluate": bench_evaluate, "fem": bench_fem,
                                           "posture": bench_posture}
 _QUICK = {"evaluate": lambda: bench_evaluate((1, 100)), "fem": lambda: bench_fem(500),
-          "posture": lambda: bench_posture(1, 0.05)}
+          "posture": lambda: bench_posture(1, 0.05, 0.3)}
 
 
 def run(names=None, *, quick: bool = False) -> None:
