@@ -423,3 +423,19 @@ def test_rests_that_carry_nothing_neither_support_nor_balance(sk):
     assert r.support_polygon[:, 0].min() > 0.1  # the feet, in front of the seat's edge
     with pytest.raises(InputError, match="friction"):
         Rest("ischia", "seat.pan", friction=-1.0)
+
+
+def test_hands_next_to_a_table_top_converge():
+    """The workstation task for the P95 man at a low table (0.70 m): the fingertips rest
+    on the top while the grips are placed 6 cm above it. With the clearance rows'
+    curvature in the Newton model the prediction converges onto the targets; without
+    it, it zig-zagged between those rows to the iteration cap, 11 mm short."""
+    sk = build_skeleton(Subject.from_percentiles("male", 95, 50))
+    h = 0.70
+    wp = Workplace(table=Table(height=h, depth=0.8, width=1.2, position=[0.20, 0.0]))
+    task = Task(targets=[HandTarget("grip_l", (0.35, 0.12, h + 0.06)),
+                         HandTarget("grip_r", (0.35, -0.12, h + 0.06))])
+    r = PosturePredictor(sk, wp).solve(task)
+    assert r.converged and r.feasible, (r.status, r.target_distance)
+    assert any(a.startswith("penetration fingertip") for a in r.active)
+    assert max(r.target_distance.values()) < 1e-3

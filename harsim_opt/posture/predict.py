@@ -41,11 +41,7 @@ Design choices, each forced by a measurement on the lifting and table tasks:
   :meth:`.fastkin.Kinematics.com_hessian`) and of the clearance rows (the obstacle's
   normal times the multiplier, at the point kept clear); a warm start takes the previous
   prediction's multipliers. Steps then converge quadratically: 3 iterations per warm
-  sweep point (errors ~3e-2, 6e-4, 4e-7 rad). Without the clearance rows' share a target
-  next to a table top (fingertips or forearms touching it) converged linearly and often
-  left the exact form: of 78 cold predictions of a table sweep (6 persons, 0.60-1.20 m)
-  22 ran to the iteration cap, 17 with it (median 15.5 iterations instead of 21.5, 17 s
-  instead of 22 s). Two details were needed for the quadratic convergence: (1) the
+  sweep point (errors ~3e-2, 6e-4, 4e-7 rad). Two details were needed for that: (1) the
   Hessian is indefinite (eigenvalues down to -1 from the feet's reactions) and its
   projection onto the semidefinite cone bent the step, so ``ρ GᵀG`` of the equality rows
   (tasks and feet, ``ρ = 0.3 w``) is added, which changes no step (``G dz`` is fixed) and
@@ -54,13 +50,9 @@ Design choices, each forced by a measurement on the lifting and table tasks:
   a 1 cm move, and the convergence linear); (2) no such penalty on inequalities: on an
   inactive balance row it left a spurious multiplier that decayed linearly (14
   iterations for 5 cm steps instead of 3). Infeasible exact QPs (a target beyond reach,
-  or in conflict with a limit or balance), or two exact steps in a row that do not halve
-  the target error (one is tolerated, :attr:`Settings.exact_patience`: a step onto a
-  newly active clearance row may not halve it; in the 78-prediction table sweep this cut
-  the cap hits from 17 to 12 and the time by ~10 %; tolerating two cut them to 8 but left
-  the P95 man at a 0.79 m table in his worse, bent-elbow basin), hand over to the
-  weighted form for the rest of the prediction, restarted where the exact form was
-  entered (posture and shifts) with as many iterations more: such
+  or in conflict with a limit or balance), or exact steps that do not halve the target
+  error, hand over to the weighted form for the rest of the prediction, restarted where
+  the exact form was entered (posture and shifts) with as many iterations more: such
   tasks follow the weighted path and end as they did before the exact form, reported
   infeasible with their distances (continuing from the exact form's last posture with
   its multipliers as shifts settled at worse compromises: 3.2 cm instead of 6.7 mm for a
@@ -83,7 +75,14 @@ Design choices, each forced by a measurement on the lifting and table tasks:
   curvature ``Σ (w e)·∇²p``: iterations then converge linearly (ratio ~0.75 per step for
   the arm's elbow-shoulder valley). Once every task error is below
   :attr:`Settings.newton_radius` that curvature is added (:func:`.fastkin.Kinematics.
-  force_hessian`), projected onto the positive semidefinite cone. The curvature shapes
+  force_hessian`), projected onto the positive semidefinite cone, together with that of
+  the clearance rows (the last QP's multipliers, as forces along the obstacles'
+  normals at the points kept clear; in the exact form likewise). Without it, a target
+  next to a table top (fingertips or forearms touching it) zig-zagged between the
+  clearance rows: of 78 cold predictions of the workstation task (6 persons, tables
+  0.60-1.20 m, ``harsim-opt bench posture``) 22 ran to the iteration cap (22 s); with it
+  none (6 s, median 13 iterations instead of 21.5), 77 of them within 2 cm of the
+  targets. The curvature shapes
   only the path, not the converged point (the gradient terms fix that), so through the
   multiplier phase (a step below :attr:`Settings.curvature_step` right after a shift
   update) the previous factor is kept: recomputing it (``force_hessian`` and ``eigh``,
@@ -357,7 +356,6 @@ class PosturePredictor:
         if exact:
             lam = s.lm_exact
         budget = s.max_iterations
-        slow = 0  # consecutive exact steps that did not halve the target error
 
         def weighted(reason):
             """Leave the exact form for good: back to where it was entered, and on in the
@@ -425,9 +423,7 @@ class PosturePredictor:
                         and after < s.step_tolerance):
                     status, converged = "converged", True
                     break
-                slow = (slow + 1 if after > s.shift_progress * before
-                        and after > s.shift_tolerance else 0)
-                if slow > s.exact_patience:
+                if after > s.shift_progress * before and after > s.shift_tolerance:
                     weighted("no progress")  # e.g. a target just beyond reach
                     continue
                 last = size

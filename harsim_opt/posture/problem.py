@@ -93,6 +93,7 @@ class TaskProblem:
         self.frozen = False
         self.last_error: float | None = None
         self.contact_forces = np.zeros((self.K, 3))
+        self.clearance_duals: np.ndarray | None = None
         self.deltas: dict[str, np.ndarray] = {}
         self.force_maps: dict[str, list] = {}
         self.task_weights: dict[str, np.ndarray] = {}
@@ -312,9 +313,25 @@ class TaskProblem:
                 pts.append(st.points[i][:2])
         return convex_hull(np.array(pts).reshape(-1, 2)) if pts else np.zeros((0, 2))
 
+    def clearance_forces(self, st: IterateState, y) -> np.ndarray:
+        """Forces ``(K, 3)`` of the clearance rows' multipliers ``y``: each the obstacle's
+        normal times its multiplier, at the point kept clear (their curvature in the
+        Lagrangian's Hessian); zero without multipliers of the right size."""
+        forces = np.zeros((self.K, 3))
+        if y is None or len(y) != len(self.pen):
+            return forces
+        for k, ob in enumerate(self.res.obstacles):
+            rows = [r for r, (ko, *_) in enumerate(self.pen) if ko == k]
+            idx = np.array([self.pen[r][1] for r in rows])
+            _, nrm = ob.primitive.distance_and_normal(st.points[idx])
+            np.add.at(forces, idx, np.asarray(y)[rows, None] * nrm)
+        return forces
+
     def take_multipliers(self, duals: dict) -> None:
         """Keep the QP multipliers of the feet equalities as forces at the foot points
-        (``y d`` per row)."""
+        (``y d`` per row), and those of the clearance rows for the weighted form's
+        curvature."""
+        self.clearance_duals = duals.get("penetration")
         forces = np.zeros((self.K, 3))
         y = duals.get("feet on floor")
         if y is not None and len(y) == len(self.feet_rows):
@@ -530,7 +547,7 @@ class TaskProblem:
         weighted errors make the second-order part dominate and mislead)."""
         if not (self.set.second_order and st.near):
             return None
-        return self._curvature(st, st.forces)
+        return self._curvature(st, st.forces + self.clearance_forces(st, self.clearance_duals))
 
     def exact_penalties(self, terms: QPTerms) -> dict[str, np.ndarray]:
         """Weights ``ρ`` per row of the exact form's equality blocks (tasks, feet): the
@@ -559,13 +576,7 @@ class TaskProblem:
             if rho is not None:
                 extra += (b.G.T * rho) @ b.G
         forces, com_force = self.task_forces(y), None
-        yp = y.get("penetration")
-        if yp is not None and len(yp) == len(self.pen):  # clearance rows' multipliers
-            for k, ob in enumerate(self.res.obstacles):
-                rows = [r for r, (ko, *_) in enumerate(self.pen) if ko == k]
-                idx = np.array([self.pen[r][1] for r in rows])
-                _, nrm = ob.primitive.distance_and_normal(st.points[idx])
-                np.add.at(forces, idx, yp[rows, None] * nrm)
+        forces += self.clearance_forces(st, y.get("penetration"))
         yb = y.get("balance")
         if yb is not None and st.balance_normals is not None:
             f = np.zeros(3)

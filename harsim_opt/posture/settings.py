@@ -65,7 +65,6 @@ class Settings:
     exact_targets: bool = True  # targets as linearised equalities near the solution
     exact_step: float = 1e-3  # rad (m): ... after a weighted step below this (or warm)
     lm_exact: float = 1e-3  # λ on entering the exact form
-    exact_patience: int = 1  # exact steps in a row allowed not to halve the target error
     newton_radius: float = 0.1  # m (rad): ... once every task error is below this
     curvature_step: float = 1e-3  # rad (m): ... and kept after steps smaller than this
     # geometry of balance and contacts
