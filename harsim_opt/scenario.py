@@ -455,6 +455,11 @@ def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
                 f"the task is not fully feasible ({pred.status}; remaining target distance "
                 f"m: {far or 'none'}; balance margin {pred.balance_margin:.3f} m; active: "
                 f"{', '.join(pred.active)})"))
+        elif not pred.converged:
+            notes.append(PostureWarning(
+                f"the posture prediction stopped before it converged ({pred.status}, "
+                f"{pred.iterations} iterations): the task is met, but the posture may not "
+                "be the least uncomfortable one"))
     else:
         q = scenario_posture(sk, scenario.posture)
     ev = evaluate(sk, q, loads, supports, feet_on_floor=feet,

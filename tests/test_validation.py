@@ -84,3 +84,10 @@ def test_text_table_marks_the_cases_with_warnings(result):
         assert row.endswith(" *") == bool(r.warnings)
         if r.warnings:
             assert any(ln.startswith(f"  case {r.case}: ") for ln in lines)
+
+
+def test_a_prediction_that_did_not_converge_is_flagged(result):
+    """Case 10's prediction meets its task but stops at the iteration cap: the table
+    says so rather than passing its posture as the optimum."""
+    warned = result.cases.set_index("case").loc[10, "warnings"]
+    assert "stopped before it converged" in warned
