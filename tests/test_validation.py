@@ -86,8 +86,19 @@ def test_text_table_marks_the_cases_with_warnings(result):
             assert any(ln.startswith(f"  case {r.case}: ") for ln in lines)
 
 
-def test_a_prediction_that_did_not_converge_is_flagged(result):
-    """Case 10's prediction meets its task but stops at the iteration cap: the table
-    says so rather than passing its posture as the optimum."""
-    warned = result.cases.set_index("case").loc[10, "warnings"]
-    assert "stopped before it converged" in warned
+def test_a_prediction_that_did_not_converge_is_flagged():
+    """Cut short (5 iterations), a task-driven prediction is flagged either way: as not
+    fully feasible where it misses its task, or as not converged where it meets it."""
+    from harsim_opt.body import build_skeleton
+    from harsim_opt.posture import PosturePredictor, Settings
+    from harsim_opt.scenario import evaluate_scenario, load_scenario
+
+    for name in ("case07_sitting_unsupported.toml", "case10_body_lifting_arm_support.toml"):
+        sc = load_scenario(CASES / name)
+        sk = build_skeleton(sc.subject)
+        short = PosturePredictor(sk, settings=Settings(max_iterations=5))
+        ev, _ = evaluate_scenario(sc, sk, predictor=short)
+        assert ev.prediction["status"] == "max_iterations"
+        flag = ("not fully feasible" if not ev.prediction["feasible"]
+                else "stopped before it converged")
+        assert any(flag in str(w) for w in ev.warnings), ev.warnings
