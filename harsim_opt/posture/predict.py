@@ -77,7 +77,9 @@ Design choices, each forced by a measurement on the lifting and table tasks:
   :attr:`Settings.newton_radius` that curvature is added (:func:`.fastkin.Kinematics.
   force_hessian`), projected onto the positive semidefinite cone, together with that of
   the clearance rows (the last QP's multipliers, as forces along the obstacles'
-  normals at the points kept clear; in the exact form likewise). Without it, a target
+  normals at the points kept clear; in the exact form likewise) and of the balance rows
+  (their multipliers as a force at the centre of mass: the cold stoop lift then takes 18
+  iterations instead of 23). Without the clearance rows' share, a target
   next to a table top (fingertips or forearms touching it) zig-zagged between the
   clearance rows: of 78 cold predictions of the workstation task (6 persons, tables
   0.60-1.20 m, ``harsim-opt bench posture``) 22 ran to the iteration cap (22 s); with it

@@ -94,6 +94,7 @@ class TaskProblem:
         self.last_error: float | None = None
         self.contact_forces = np.zeros((self.K, 3))
         self.clearance_duals: np.ndarray | None = None
+        self.balance_duals: np.ndarray | None = None
         self.deltas: dict[str, np.ndarray] = {}
         self.force_maps: dict[str, list] = {}
         self.task_weights: dict[str, np.ndarray] = {}
@@ -332,6 +333,7 @@ class TaskProblem:
         (``y d`` per row), and those of the clearance rows for the weighted form's
         curvature."""
         self.clearance_duals = duals.get("penetration")
+        self.balance_duals = duals.get("balance")
         forces = np.zeros((self.K, 3))
         y = duals.get("feet on floor")
         if y is not None and len(y) == len(self.feet_rows):
@@ -547,7 +549,9 @@ class TaskProblem:
         weighted errors make the second-order part dominate and mislead)."""
         if not (self.set.second_order and st.near):
             return None
-        return self._curvature(st, st.forces + self.clearance_forces(st, self.clearance_duals))
+        forces = st.forces + self.clearance_forces(st, self.clearance_duals)
+        return self._curvature(st, forces, com_force=self._balance_force(
+            st, self.balance_duals, forces))
 
     def exact_penalties(self, terms: QPTerms) -> dict[str, np.ndarray]:
         """Weights ``ρ`` per row of the exact form's equality blocks (tasks, feet): the
@@ -575,19 +579,23 @@ class TaskProblem:
             rho = penalties.get(b.name)
             if rho is not None:
                 extra += (b.G.T * rho) @ b.G
-        forces, com_force = self.task_forces(y), None
-        forces += self.clearance_forces(st, y.get("penetration"))
-        yb = y.get("balance")
-        if yb is not None and st.balance_normals is not None:
-            f = np.zeros(3)
-            f[:2] = yb @ st.balance_normals  # the balance rows' force at the centre of mass
-            com_force = f
-            if self.res.hold is not None and self.res.hold[1] > 0:
-                m, M = self.res.hold[1], self.kin.M
-                com_force = f * M / (M + m)
-                for i in self.i_hold:
-                    forces[i] += f * m / (M + m) / len(self.i_hold)
+        forces = self.task_forces(y) + self.clearance_forces(st, y.get("penetration"))
+        com_force = self._balance_force(st, y.get("balance"), forces)
         return self._curvature(st, forces, extra, com_force)
+
+    def _balance_force(self, st: IterateState, yb, forces: np.ndarray) -> np.ndarray | None:
+        """The balance rows' multipliers ``yb`` as a force at the body's centre of mass;
+        a held object's share is added to ``forces`` at the holding hands."""
+        if yb is None or st.balance_normals is None or len(yb) != len(st.balance_normals):
+            return None
+        f = np.zeros(3)
+        f[:2] = yb @ st.balance_normals  # the balance rows' force at the centre of mass
+        if self.res.hold is None or self.res.hold[1] <= 0:
+            return f
+        m, M = self.res.hold[1], self.kin.M
+        for i in self.i_hold:
+            forces[i] += f * m / (M + m) / len(self.i_hold)
+        return f * M / (M + m)
 
     def exact_duals(self, terms: QPTerms, duals: Mapping[str, np.ndarray], dz: np.ndarray,
                     penalties: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
