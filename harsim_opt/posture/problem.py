@@ -330,8 +330,8 @@ class TaskProblem:
 
     def take_multipliers(self, duals: dict) -> None:
         """Keep the QP multipliers of the feet equalities as forces at the foot points
-        (``y d`` per row), and those of the clearance rows for the weighted form's
-        curvature."""
+        (``y d`` per row), and those of the clearance and balance rows for the weighted
+        form's curvature (:meth:`curvature`)."""
         self.clearance_duals = duals.get("penetration")
         self.balance_duals = duals.get("balance")
         forces = np.zeros((self.K, 3))
@@ -545,8 +545,10 @@ class TaskProblem:
 
     def curvature(self, st: IterateState) -> np.ndarray | None:
         """The second-order curvature factor (Newton model) once every task error is
-        within :attr:`Settings.newton_radius`; far away None, the Gauss-Newton model (large
-        weighted errors make the second-order part dominate and mislead)."""
+        within :attr:`Settings.newton_radius`: the weighted errors' and, with the last
+        QP's multipliers, the clearance and balance rows' (a table top or the support
+        polygon's edge touched); far away None, the Gauss-Newton model (large weighted
+        errors make the second-order part dominate and mislead)."""
         if not (self.set.second_order and st.near):
             return None
         forces = st.forces + self.clearance_forces(st, self.clearance_duals)
