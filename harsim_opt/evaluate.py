@@ -4,7 +4,9 @@ Pipeline (each step a function of plain data):
 
 1. forward kinematics of the postures (:mod:`harsim_opt.body`);
 2. applied wrenches: segment weights at their centres of mass (trunk slices included) and
-   the external loads (:mod:`harsim_opt.loads.applied`);
+   the external loads (:mod:`harsim_opt.loads.applied`), then the pushes (supports the
+   person presses on, :mod:`harsim_opt.loads.push`), chosen to relieve the spine and
+   applied as loads;
 3. the spine: a 24-element space frame clamped at S1, loaded by the transfer rule of
    :mod:`harsim_opt.loads.transfer`, with the supports that act on spine-borne segments,
    its effective Young's modulus relaxed as in the seed paper (:mod:`harsim_opt.fem`);
@@ -38,7 +40,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pandas as pd
 
-from .anthropometry import Subject, dimensions, vertebra_sections
+from .anthropometry import Subject, vertebra_sections
 from .body import Skeleton, build_skeleton, check_rom, landmark, pose, spine_geometry
 from .body.kinematics import segment_index
 from .constants import DYNAMIC_FACTOR
@@ -56,6 +58,7 @@ from .fem import (
 )
 from .loads.applied import Wrenches, external, gravity, support_points
 from .loads.model import PointLoad, Support, floor_clamp
+from .loads.push import push_forces, sole_corners
 from .loads.transfer import (
     ARM_NODES,
     ARM_SEGMENT_IDS,
@@ -130,7 +133,8 @@ class Evaluation:
 
     ``loads (n, 43, 6)``: the COMPONENTS of every joint of ``names.JOINTS``; ``idp (n, 25)``
     Pa and ``compression (n, 25)`` N, ``bending (n, 25)`` N·m at the spinal levels;
-    ``supports``: one :class:`SupportResult` each (spine-borne ones first); ``E (n,)`` the
+    ``supports``: one :class:`SupportResult` each (spine-borne ones first, then those on
+    pelvis and legs, then the pushes, kind ``push``); ``E (n,)`` the
     relaxed modulus, Pa, with ``binding (n,)``; ``warnings``: range-of-motion and load
     warnings (strings carry the posture index).
     """
@@ -219,27 +223,26 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     supports = tuple(supports)
     for s in supports:
         segment_index(s.segment)
-    applied = gravity(sk, p) + external(sk, p, tuple(loads))
-    lower = tuple(s for s in supports if LOWER_BODY[SEGMENTS.index(s.segment)])
-    if feet_on_floor:
-        lower += tuple(floor_clamp(f"foot_{side}", sk) for side in SIDES)
+    pushes = tuple(s for s in supports if s.push)
+    base = tuple(s for s in supports if LOWER_BODY[SEGMENTS.index(s.segment)] and not s.push)
+    lower = base + (tuple(floor_clamp(f"foot_{side}", sk) for side in SIDES)
+                    if feet_on_floor else ())
     if not lower:
         raise StructureError("the body is not supported: put the feet on the floor or add a "
                              "support on the pelvis or the legs (a seat)")
-    upper = tuple(s for s in supports if not LOWER_BODY[SEGMENTS.index(s.segment)])
+    upper = tuple(s for s in supports if not LOWER_BODY[SEGMENTS.index(s.segment)]
+                  and not s.push)
 
     nodes, axes = spine_geometry(p)
+    applied = gravity(sk, p) + external(sk, p, tuple(loads))
+    push_results, unbalanced = _pushes(sk, p, applied, pushes, base, feet_on_floor, nodes,
+                                       axes)
+    applied = applied + _as_wrenches(push_results, p.n)  # a push acts like a load
     spine, relax, upper_results, sacrum, notes = _solve_spine(sk, p, nodes, axes, applied,
                                                               upper, modulus)
     warnings += notes
     lower_results = _solve_lower_body(sk, p, applied, lower, sacrum, nodes[:, 0])
-    results = list(upper_results) + lower_results
-
-    reactions = Wrenches.empty(p.n)
-    for r in results:
-        reactions = reactions + Wrenches(np.array([SEGMENTS.index(r.segment)]),
-                                         r.point[:, None], r.force[:, None], r.moment[:, None])
-    everything = applied + reactions
+    everything = applied + _as_wrenches(list(upper_results) + lower_results, p.n)
     residual = _equilibrium_residual(everything)
 
     level_loads = -spine.internal_forces()  # action of the part above, local frames
@@ -250,8 +253,12 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     areas = disc_areas(vertebra_sections(sk.subject).A)
     idp = intradiscal_pressure(compression, bending, model=pressure_model, areas=areas,
                                dynamic=dynamic)
-    warnings += _balance_warnings(sk, p, results)
-    warnings += _slip_warnings(upper + lower, results)
+    warnings += _balance_warnings(sk, p, lower_results)
+    warnings += _slip_warnings(upper + lower, list(upper_results) + lower_results)
+    warnings += [PostureWarning("no push lets the floor and the seat hold the rest of the "
+                                "body: the pushes were chosen without their limits", int(k))
+                 for k in np.flatnonzero(unbalanced)]
+    results = list(upper_results) + lower_results + push_results
     if dynamic:  # every load of the motion, reactions included, 1.2 times the static one
         joint_loads = joint_loads * DYNAMIC_FACTOR
         compression, bending = compression * DYNAMIC_FACTOR, bending * DYNAMIC_FACTOR
@@ -314,6 +321,33 @@ def _solve_spine(sk, p, nodes, axes, applied: Wrenches, supports, modulus):
                             "solve is kept", int(n)) for n in np.flatnonzero(unsettled)]
     clamp = relax.solution.support_reactions[0].values  # wrench of the clamp on node 0
     return relax.solution, relax, tuple(results), -clamp, notes
+
+
+def _pushes(sk, p, applied: Wrenches, pushes, base, feet_on_floor: bool, nodes, axes):
+    """Results of the pushes (:mod:`harsim_opt.loads.push`) on the base of the user's
+    pelvis and leg supports and the feet, and where they could not respect that base."""
+    if not pushes:
+        return [], np.zeros(p.n, bool)
+    points = support_points(sk, p, pushes)
+    contacts = tuple(s for s in base if s.kind == "contact")
+    sol = push_forces(sk, p, applied, pushes, points, nodes, axes,
+                      feet=SIDES if feet_on_floor else (), contacts=contacts,
+                      contact_points=support_points(sk, p, contacts),
+                      free_base=len(contacts) < len(base))
+    results = [SupportResult(s.label or f"push on {s.segment}", s.segment, "push",
+                             points[:, i], sol.force[:, i], np.zeros_like(sol.force[:, i]),
+                             np.linalg.norm(sol.force[:, i], axis=-1) > 0.0)
+               for i, s in enumerate(pushes)]
+    return results, ~sol.balanced
+
+
+def _as_wrenches(results: Sequence[SupportResult], n: int) -> Wrenches:
+    """Support reactions as wrenches on their segments."""
+    out = Wrenches.empty(n)
+    for r in results:
+        out = out + Wrenches(np.array([SEGMENTS.index(r.segment)]), r.point[:, None],
+                             r.force[:, None], r.moment[:, None])
+    return out
 
 
 def _fem_supports(supports, seg, points, toward, nodes):
@@ -473,16 +507,9 @@ def _balance_warnings(sk, p, results) -> list[PostureWarning]:
     base = feet + seat
     if not base:
         return []
-    breadth = dimensions(sk.subject).foot_breadth
     fz = sum(r.force[:, 2] for r in base)
     moment = sum(r.moment + np.cross(r.point, r.force) for r in base)  # about the origin
-    corners = []
-    for r in feet:
-        side = r.segment[-1]
-        heel, toe = landmark(sk, p, f"heel_{side}")[:, :2], landmark(sk, p, f"toe_{side}")[:, :2]
-        u = (toe - heel) / np.linalg.norm(toe - heel, axis=-1, keepdims=True)
-        across = 0.5 * breadth * np.stack([-u[:, 1], u[:, 0]], axis=-1)
-        corners += [heel + across, heel - across, toe + across, toe - across]
+    corners = [c for r in feet for c in sole_corners(sk, p, r.segment[-1]).swapaxes(0, 1)]
     out = []
     for n in range(p.n):
         if fz[n] <= 0.0:

@@ -30,6 +30,7 @@ Layout (units are in the key names; angles in degrees, lengths in m, forces in N
     point_m = [-0.1, 0, 0]
     direction = [1, 0, 0]                # contact normal (the way the surface pushes)
     friction = 0.5      # a contact's friction coefficient: it sticks while pressed
+    push = false        # true: pressed as hard as relieves the back most (a contact)
     [options]
     pressure_model = "harsim"  # harsim | physiological
     dynamic = false     # x 1.2 for rapid movements
@@ -68,7 +69,7 @@ _POSTURE = {"base", "spread", "spine_deg", "head_deg", "joints_deg", "arm_elevat
             "arm_elevation_plane", "seat_height_m", "ground", "pelvis_tilt_deg"}
 _LOAD = {"segment", "point", "point_m", "force_N", "moment_Nm", "mass_kg", "label"}
 _SUPPORT = {"segment", "kind", "point", "point_m", "direction", "directions", "moments",
-            "stiffness_N_per_m", "gap_m", "label", "friction"}
+            "stiffness_N_per_m", "gap_m", "label", "friction", "push"}
 _OPTIONS = {"pressure_model", "dynamic", "strict", "feet_on_floor", "modulus_Pa"}
 BASES = ("standing", "sitting", "sitting_erect")
 
@@ -368,7 +369,7 @@ def _support(r: _Reader, t: dict, where: str) -> Support:
         t.get("segment"), t.get("kind"), np.array(directions), _point(r, t, where),
         np.array(moments).reshape(-1, 3), stiffness,
         r.number(t, "gap_m", where, default=0.0), str(t.get("label", "")),
-        r.number(t, "friction", where, default=0.0)))
+        r.number(t, "friction", where, default=0.0), r.boolean(t, "push", where, False)))
 
 
 def scenario_posture(skeleton: Skeleton, posture: dict) -> np.ndarray:

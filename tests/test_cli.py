@@ -104,6 +104,12 @@ def test_evaluate_text(capsys):
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.table]\n"
      "kind = 'table'\nheight = 'high'\n[task]\nstance = 'standing'\n",
      ["workplace.table.height", "'high'", "must be a number", "line 7"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
+     "segment = 'hand_l'\nkind = 'contact'\ndirection = [0, 0, 1]\npush = 'yes'\n",
+     ["support[0].push", "'yes'", "true or false", "line 9"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
+     "segment = 'hand_l'\nkind = 'rigid'\ndirection = [0, 0, 1]\npush = true\n",
+     ["support[0].push", "only a contact can be a push"]),
     ("validation = 3\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
      ["validation = 3", "must be a table", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.chair]\n"

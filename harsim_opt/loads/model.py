@@ -5,7 +5,8 @@ a segment. A support is a point of a segment held by the environment along chose
 directions: ``rigid`` (no displacement along them), ``elastic`` (a spring of given
 stiffness, N/m) or ``contact`` (unilateral: the surface pushes along its normal and never
 pulls; optionally a compliant cushion; with a friction coefficient it also sticks, holding
-the point in the surface plane while pressed). Points are given in the segment's frame (m) or as
+the point in the surface plane while pressed; or a push, pressed as hard as relieves the
+back most). Points are given in the segment's frame (m) or as
 a landmark name (``grip_l``, ``ischium_r``, ...). Any vector may carry a leading posture
 axis ``(n, 3)`` so that one load can vary across a batch (a sweep over load distance).
 """
@@ -73,6 +74,9 @@ class Support:
     while pressed (no slip: the point is held in the surface plane too), and the evaluator
     warns where the tangential force it needs exceeds μ times the normal force. Where no
     equilibrium keeps every pressed sticking contact stuck, they slide (frictionless).
+    ``push``: a contact the person presses on to relieve the back; its force is not
+    decided by stiffness but chosen as the one that relieves the spine most
+    (:mod:`harsim_opt.loads.push`), so it has no stiffness or gap.
     """
 
     segment: str
@@ -84,6 +88,7 @@ class Support:
     gap: float = 0.0
     label: str = ""
     friction: float = 0.0
+    push: bool = False
 
     def __post_init__(self):
         _segment(self.segment, "support.segment")
@@ -126,6 +131,12 @@ class Support:
                              "must be a friction coefficient >= 0 (0: frictionless)")
         if self.kind != "contact" and self.friction:
             raise InputError("support.friction", self.friction, "only a contact has friction")
+        if self.push and self.kind != "contact":
+            raise InputError("support.push", self.push, "only a contact can be a push")
+        if self.push and (self.stiffness is not None or self.gap):
+            raise InputError("support.push", self.push,
+                             "a push carries what the person chooses: give it no stiffness "
+                             "or gap")
         object.__setattr__(self, "directions", d)
         object.__setattr__(self, "moments", m)
         if not isinstance(self.point, str):

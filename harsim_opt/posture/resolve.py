@@ -46,6 +46,7 @@ class ResolvedRest:
     on_floor: bool  # a foot point on the floor: the evaluator's floor clamp
     required: bool = True
     friction: float = 0.0
+    push: bool = False
 
 
 @dataclass(frozen=True)
@@ -111,7 +112,7 @@ def resolve_task(sk: Skeleton, task: Task, wp: Workplace, strategy) -> ResolvedT
                         and p.split("_")[0] in ("heel", "toe"))
             lab = r.label if len(expand_part(r.part)) == 1 else f"{p} on {r.surface}"
             rests.append(ResolvedRest(lab, bp, surf, r.support, r.stiffness, on_floor,
-                                      r.required, r.friction))
+                                      r.required, r.friction, r.push))
 
     for r in task.rests:
         add_rest(r)

@@ -99,6 +99,11 @@ class Rest:
         along the surface normal only. With μ > 0 the contact sticks while pressed
         (held in the surface plane too) and the evaluator warns where it would need more
         than μ.
+    push : bool
+        True: the person presses on the surface to relieve the back (hands on armrests to
+        lift the body, a hand on a table while bending over): the evaluator takes the
+        force that relieves the spine most instead of the share its stiffness gives
+        (:mod:`harsim_opt.loads.push`); no stiffness then.
     required : bool
         True: the part is placed on the surface patch (a task, met within the rest
         tolerance). False: the part only may not sink below the surface's plane (a
@@ -115,6 +120,7 @@ class Rest:
     required: bool = True
     label: str = ""
     friction: float = 0.0
+    push: bool = False
 
     def __post_init__(self):
         if not isinstance(self.surface, str) or self.surface.count(".") != 1:
@@ -127,6 +133,9 @@ class Rest:
                 and self.friction >= 0):
             raise InputError("rest.friction", self.friction,
                              "must be a friction coefficient >= 0 (0: frictionless)")
+        if self.push and (not self.support or self.stiffness is not None):
+            raise InputError("rest.push", self.push, "a push is a support without stiffness: "
+                             "it needs support = true and no stiffness")
         if not self.label:
             object.__setattr__(self, "label", f"{self.part} on {self.surface}")
 

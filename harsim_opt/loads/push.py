@@ -1,0 +1,229 @@
+"""Pushes: supports the person presses on to relieve the back (hands on armrests to lift
+the body off a seat, a hand on a table while bending over).
+
+How redundant supports share the body's weight is otherwise decided by the structure's
+stiffness, as in the seed paper: a passive rest (a backrest one leans on) carries what the
+deformed spine puts on it. A push is active: its force is what the person chooses. The
+model takes the choice that relieves the spine most,
+
+    min  Σ_k max(0, N_k + |M_k| / d) + ε |x|²   over the push forces x (N),
+
+the sum over the disc levels (L5/S1 ... C2/C3) of the disc compression of the pressure
+relation (N compression, M the bending moment at level k, d its equivalent extensor arm,
+:data:`harsim_opt.pressure.HARSIM_MOMENT_ARM`; zero in net tension), subject to
+
+* each push presses along its surface normal and never pulls, with a tangential part
+  within μ times its normal force if the push has a friction coefficient μ (the friction
+  cone);
+* the whole body stays in equilibrium on what else holds it: the floor under the feet
+  (pushing up with its centre of pressure inside the soles, horizontal force and free
+  moment free) and any contact under the pelvis or legs (a seat, pushing along its normal);
+  a rigid or elastic support there can carry anything.
+
+The small ``ε`` (1e-6 per N²) picks the least push among equally relieving ones (the push
+that just takes a level's compression to zero). N_k and M_k are the statics of
+everything above level k as the spine model carries it (the transfer rule of
+:mod:`harsim_opt.loads.transfer`), affine in ``x``; passive supports on the spine-borne
+segments are left out of this choice (they then share the rest by stiffness, with the
+pushes applied as loads). Limb strength is not limited (no strength data in the project's
+references): the arm and leg joint loads a push asks for are in the evaluation.
+
+It is a small second-order cone program per posture, written once with cvxpy parameters
+and solved with Clarabel.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from ..anthropometry import dimensions
+from ..body.kinematics import Pose, landmark, segment_index
+from ..body.skeleton import Skeleton
+from ..errors import NumericalError
+from ..names import LEVELS, SEGMENTS, SIDES, VERTEBRAE
+from ..pressure import HARSIM_MOMENT_ARM
+from .applied import Wrenches
+from .model import Support
+from .transfer import ARM_SEGMENT_IDS, arm_toward_head, spine_weights
+
+__all__ = ["PushSolution", "push_forces", "sole_corners"]
+
+#: Levels whose disc compression the pushes relieve: those with a disc.
+_LEVELS = len(LEVELS) - 2
+#: The problem is posed in kN (forces) and kN·m: in N, Clarabel misreads some well-posed
+#: problems as infeasible.
+_KN = 1e-3
+#: Weight of the squared push forces, per kN², beside the disc compressions (kN).
+_EPSILON = 1e-3
+
+
+def sole_corners(sk: Skeleton, p: Pose, side: str) -> np.ndarray:
+    """``(n, 4, 2)`` floor-plane corners of a sole: heel and toe, each +- half the foot
+    breadth across the heel-toe line."""
+    heel = landmark(sk, p, f"heel_{side}")[:, :2]
+    toe = landmark(sk, p, f"toe_{side}")[:, :2]
+    u = (toe - heel) / np.linalg.norm(toe - heel, axis=-1, keepdims=True)
+    across = 0.5 * dimensions(sk.subject).foot_breadth * np.stack([-u[:, 1], u[:, 0]], -1)
+    return np.stack([heel + across, heel - across, toe + across, toe - across], axis=1)
+
+
+@dataclass(frozen=True)
+class PushSolution:
+    """``force (n, k, 3)`` N of each push on the body (world axes); ``balanced (n,)``
+    False where no push lets the floor and the seat hold the rest (the base was then
+    left free)."""
+
+    force: np.ndarray
+    balanced: np.ndarray
+
+
+def _rows(s: Support) -> np.ndarray:
+    """Unit force directions of a push: its normal, then its tangents (if it has μ)."""
+    return np.concatenate([s.directions, s.tangents])
+
+
+def _contact_rows(sizes: Sequence[int], friction: Sequence[float]) -> tuple:
+    """``(normal row, μ)`` of contacts with ``sizes`` rows each (the normal, then two
+    tangents where μ > 0), rows counted over all of them."""
+    starts = np.cumsum([0] + list(sizes))[:-1]
+    return tuple((int(i), float(mu)) for i, mu in zip(starts, friction, strict=True))
+
+
+@lru_cache(maxsize=32)
+def _problem(n_push: int, n_base: int, n_free: int, contacts: tuple):
+    """The cvxpy problem of one structure: ``n_push`` push rows x and ``n_base`` base rows
+    (sole corners, contact normals and tangents), each contact ``(normal row, μ)`` of
+    ``contacts`` (rows of ``[x; lam]``) pushing and, with μ > 0, its two tangent rows
+    within its friction cone; ``n_free`` free base components (floor friction and
+    torsion, or any wrench of a rigid support). The parameters are filled per posture."""
+    import cvxpy as cp
+
+    x = cp.Variable(n_push)
+    N0, Na = cp.Parameter(_LEVELS), cp.Parameter((_LEVELS, n_push))
+    M0, Ma = cp.Parameter(3 * _LEVELS), cp.Parameter((3 * _LEVELS, n_push))
+    Ax, b = cp.Parameter((6, n_push)), cp.Parameter(6)
+    params, balance, held = [N0, Na, M0, Ma, Ax, b], Ax @ x, x
+    if n_base:
+        lam, Ab = cp.Variable(n_base), cp.Parameter((6, n_base))
+        params.append(Ab)
+        balance, held = balance + Ab @ lam, cp.hstack([x, lam])
+    if n_free:
+        Af = cp.Parameter((6, n_free))
+        params.append(Af)
+        balance = balance + Af @ cp.Variable(n_free)
+    normals = [i for i, _ in contacts]
+    cones = [cp.norm(held[i + 1:i + 3], 2) <= mu * held[i] for i, mu in contacts if mu]
+    moment = cp.reshape(M0 + Ma @ x, (_LEVELS, 3), order="C")
+    disc = N0 + Na @ x + cp.norm(moment, 2, axis=1) / HARSIM_MOMENT_ARM
+    prob = cp.Problem(cp.Minimize(cp.sum(cp.pos(disc)) + _EPSILON * cp.sum_squares(x)),
+                      [balance == b, held[normals] >= 0] + cones)
+    return prob, x, params
+
+
+def _level_parts(weights, point, force, moment, nodes, axes):
+    """What each of ``L`` loads (``(n, L, 3)``, carried to the nodes by ``weights
+    (n, L, 25)``) gives every disc level: compression ``(n, K, L)`` N and bending moment
+    vector ``(n, K, L, 3)`` N·m (about the level's lower node, its axial part removed)."""
+    above = np.flip(np.cumsum(np.flip(weights, -1), -1), -1)[..., 1:_LEVELS + 1]
+    x_axis = axes[:, :_LEVELS, 0]                                      # (n, K, 3)
+    lever = point[:, :, None] - nodes[:, None, :_LEVELS]               # (n, L, K, 3)
+    m = above[..., None] * (moment[:, :, None] + np.cross(lever, force[:, :, None]))
+    compression = -above * np.einsum("nlj,nkj->nlk", force, x_axis)
+    m -= np.einsum("nlkj,nkj->nlk", m, x_axis)[..., None] * x_axis[:, None]
+    return compression.transpose(0, 2, 1), m.transpose(0, 2, 1, 3)
+
+
+def _wrench_columns(directions: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``(n, 6, r)`` whole-body wrench (force, moment about the origin) of unit forces
+    along ``directions (r, 3)`` at world ``points (n, r, 3)``."""
+    d = np.broadcast_to(directions, points.shape)
+    return np.concatenate([d, np.cross(points, d)], axis=-1).swapaxes(1, 2)
+
+
+def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Support],
+                points: np.ndarray, nodes: np.ndarray, axes: np.ndarray, *,
+                feet: Sequence[str] = (), contacts: Sequence[Support] = (),
+                contact_points: np.ndarray | None = None, free_base: bool = False
+                ) -> PushSolution:
+    """The pushes' forces (module docstring) in postures ``p``.
+
+    ``points (n, k, 3)`` are the pushes' world points; ``nodes (n, 25, 3)`` and ``axes
+    (n, 24, 3, 3)`` the spine's nodes and element frames. The base: the soles of ``feet``
+    (sides on the floor), the lower-body ``contacts`` at ``contact_points`` and, with
+    ``free_base``, a rigid or elastic lower-body support that can carry any wrench.
+    """
+    import cvxpy as cp
+
+    n = p.n
+    rows = [_rows(s) for s in pushes]
+    seg = np.concatenate([[segment_index(s.segment)] * len(r)
+                          for s, r in zip(pushes, rows, strict=True)])
+    U = np.concatenate(rows)                                           # (R, 3)
+    P = np.concatenate([np.repeat(points[:, i:i + 1], len(r), axis=1)
+                        for i, r in enumerate(rows)], axis=1)          # (n, R, 3)
+    contacts = tuple(contacts)
+    base_rows = [_rows(s) for s in contacts]
+    base = [_wrench_columns(np.concatenate(base_rows),
+                            np.concatenate([np.repeat(contact_points[:, i:i + 1], len(r), 1)
+                                            for i, r in enumerate(base_rows)], axis=1))
+            ] if contacts else []
+    for side in feet:
+        corners = sole_corners(sk, p, side)
+        at = np.concatenate([corners, np.zeros((n, 4, 1))], axis=-1)
+        base.append(_wrench_columns(np.array([0.0, 0.0, 1.0]), at))
+    Ab = np.concatenate(base, axis=2) if base else np.zeros((n, 6, 0))
+    sizes = [len(r) for r in rows] + [len(r) for r in base_rows] + [1] * (4 * len(feet))
+    mus = [s.friction for s in pushes] + [s.friction for s in contacts] + [0.0] * (4 * len(feet))
+    structure = _contact_rows(sizes, mus)
+    free = (np.eye(6) if free_base else
+            np.eye(6)[:, [0, 1, 5]] if feet else np.zeros((6, 0)))
+
+    f_app, m_app = applied.resultant(np.zeros((n, 3)))
+    b = -np.concatenate([f_app, m_app], axis=1)
+    Ax = _wrench_columns(U, P)
+    arm_force = {side: applied.select(np.isin(np.arange(len(SEGMENTS)), ARM_SEGMENT_IDS[side])
+                                      ).force.sum(axis=1) for side in SIDES}
+    superior = axes[:, VERTEBRAE.index("T1"), 0]
+    toward = {side: arm_toward_head(arm_force[side], superior) for side in SIDES}
+    x = np.zeros((n, len(U)))
+    balanced = np.ones(n, bool)
+    for _ in range(2):  # the arm group follows the arms' net force, pushes included
+        w_app = spine_weights(applied.segment, toward)
+        N0, B0 = _level_parts(w_app, applied.point, applied.force, applied.moment, nodes, axes)
+        N0, B0 = N0.sum(-1), B0.sum(-2)
+        w_push = spine_weights(seg, toward)
+        Na, Ba = _level_parts(w_push, P, np.broadcast_to(U, P.shape), np.zeros_like(P),
+                              nodes, axes)
+        for k in range(n):
+            for relax in (False, True):
+                prob, var, params = _problem(len(U), Ab.shape[2],
+                                             6 if relax else free.shape[1], structure)
+                base_free = np.eye(6) if relax else free
+                values = [_KN * N0[k], Na[k], _KN * B0[k].reshape(-1),
+                          Ba[k].transpose(0, 2, 1).reshape(3 * _LEVELS, -1), Ax[k], _KN * b[k]]
+                values += [Ab[k]] * bool(Ab.shape[2]) + [base_free] * bool(base_free.shape[1])
+                for par, val in zip(params, values, strict=True):
+                    par.value = val
+                prob.solve(solver=cp.CLARABEL)
+                if prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+                    x[k], balanced[k] = var.value / _KN, not relax
+                    break
+            else:
+                raise NumericalError(f"the pushes of posture {k} could not be chosen (the "
+                                     f"cone program ended {prob.status})")
+        new = {}
+        for side in SIDES:
+            on_arm = np.isin(seg, ARM_SEGMENT_IDS[side])
+            total = arm_force[side] + np.einsum("nr,rj->nj", x[:, on_arm], U[on_arm])
+            new[side] = arm_toward_head(total, superior)
+        if all(np.array_equal(new[s], toward[s]) for s in SIDES):
+            break
+        toward = new
+    start = np.cumsum([0] + [len(r) for r in rows])
+    force = np.stack([np.einsum("nr,rj->nj", x[:, a:b_], U[a:b_])
+                      for a, b_ in zip(start[:-1], start[1:])], axis=1)
+    return PushSolution(force, balanced)

@@ -1,0 +1,150 @@
+"""Pushes (supports pressed to relieve the back): optimal through the whole evaluator,
+never worse than a passive contact or no support, in equilibrium, bad input refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from harsim_opt.anthropometry import Subject
+from harsim_opt.body import DOF_INDEX, build_skeleton
+from harsim_opt.errors import InputError
+from harsim_opt.evaluate import DISC_LEVELS, evaluate
+from harsim_opt.loads.model import PointLoad, Support
+from harsim_opt.posture import Rest
+from harsim_opt.pressure import HARSIM_MOMENT_ARM
+
+SK = build_skeleton(Subject("male", 1.68, 70, age_group="40-49"))
+UP = [[0.0, 0.0, 1.0]]
+
+
+def bent(n=1, flexion=0.1, seed=None):
+    """Neutral standing with every lumbar level flexed by ``flexion`` rad and the arms
+    raised 1 rad forward, so that the hands are in front of the lumbar spine (random
+    extra arm and trunk angles with a seed)."""
+    q = np.repeat(SK.neutral["standing"][None], n, axis=0)
+    for level in ("L5/S1", "L4/L5", "L3/L4", "L2/L3", "L1/L2"):
+        q[:, DOF_INDEX[f"{level}_flexion"]] += flexion
+    for side in "lr":
+        q[:, DOF_INDEX[f"shoulder_flexion_{side}"]] += 1.0
+    if seed is not None:
+        rng = np.random.default_rng(seed)
+        for name in ("shoulder_flexion_r", "shoulder_flexion_l", "elbow_flexion_r"):
+            q[:, DOF_INDEX[name]] += rng.uniform(-0.3, 0.5, n)
+        q[:, DOF_INDEX["T12/L1_flexion"]] += rng.uniform(-0.1, 0.2, n)
+    return q
+
+
+def disc_sum(ev) -> np.ndarray:
+    """What a push minimises: the disc compression N + |M|/d summed over the disc levels."""
+    k = len(DISC_LEVELS)
+    return np.maximum(ev.compression[:, :k] + ev.bending[:, :k] / HARSIM_MOMENT_ARM,
+                      0.0).sum(axis=1)
+
+
+def balanced(ev, k=0) -> bool:
+    return not any("balanced" in str(w) for w in ev.warnings if f"posture {k}:" in str(w))
+
+
+def test_a_push_acts_as_the_load_it_chose_and_no_other_force_does_better():
+    """Optimality checked through the full evaluator (spine FEM, lower body): the push's
+    force, applied as a plain load, gives the same joint loads; scaled versions of it
+    that keep the body balanced give a larger disc sum."""
+    q = bent()
+    push = Support("hand_r", "contact", UP, point="grip_r", push=True, label="hand")
+    ev = evaluate(SK, q, supports=[push])
+    (res,) = [s for s in ev.supports if s.kind == "push"]
+    force = res.force[0]
+    assert force[2] > 50.0  # it carries: a bent trunk is relieved by a hand pushed up
+    as_load = evaluate(SK, q, [PointLoad("hand_r", force, point="grip_r")])
+    np.testing.assert_allclose(as_load.loads, ev.loads, atol=1e-6)
+    best = disc_sum(ev)[0]
+    checked = 0
+    for scale in (0.0, 0.5, 0.8, 0.95, 1.05, 1.2, 1.5):
+        other = evaluate(SK, q, [PointLoad("hand_r", scale * force, point="grip_r")])
+        if balanced(other):
+            checked += 1
+            assert disc_sum(other)[0] >= best - 1e-3
+    assert checked >= 4
+
+
+def test_a_push_relieves_at_least_as_much_as_a_passive_contact_or_none():
+    q = bent(4, flexion=0.12, seed=5)
+    passive = Support("hand_r", "contact", UP, point="grip_r")
+    push = Support("hand_r", "contact", UP, point="grip_r", push=True)
+    none, lean, pushed = (evaluate(SK, q), evaluate(SK, q, supports=[passive]),
+                          evaluate(SK, q, supports=[push]))
+    for k in range(len(q)):
+        if balanced(none, k):
+            assert disc_sum(pushed)[k] <= disc_sum(none)[k] + 1e-3
+        if balanced(lean, k):
+            assert disc_sum(pushed)[k] <= disc_sum(lean)[k] + 1e-3
+    assert np.all(disc_sum(pushed) < disc_sum(none) - 100.0)  # and here much more
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_pushes_keep_the_body_in_equilibrium_and_press_within_their_cone(seed):
+    rng = np.random.default_rng(seed)
+    q = bent(2, flexion=float(rng.uniform(0.0, 0.15)), seed=seed)
+    mu = float(rng.uniform(0.1, 0.8))
+    pushes = [Support("hand_r", "contact", UP, point="grip_r", push=True, friction=mu),
+              Support("hand_l", "contact", [[0.3, 0.0, 1.0]], point="grip_l", push=True),
+              Support("T8", "contact", [[1.0, 0.0, 0.0]], point=[-0.12, 0, 0])]
+    ev = evaluate(SK, q, [PointLoad("hand_r", rng.normal(0, 30, 3), point="grip_r")], pushes)
+    assert np.all(ev.equilibrium_residual < 1e-9)
+    for s, r in zip(pushes[:2], [s for s in ev.supports if s.kind == "push"], strict=True):
+        normal = r.force @ s.directions[0]
+        tangential = np.linalg.norm(r.force - normal[:, None] * s.directions[0], axis=-1)
+        assert np.all(normal >= -1e-4)  # N: the cone program meets its limits to 1e-4 N
+        assert np.all(tangential <= mu * normal + 1e-4 if s.friction
+                      else tangential < 1e-6)
+
+
+def test_a_push_that_cannot_balance_the_body_says_so():
+    """80 kg in the outstretched hands tip the body over its toes; a push from behind
+    (it can only push forward) cannot help."""
+    heavy = [PointLoad("hand_r", [0.0, 0.0, -800.0], point="grip_r")]
+    push = Support("T8", "contact", [[1.0, 0.0, 0.0]], point=[-0.12, 0, 0], push=True)
+    ev = evaluate(SK, bent(flexion=0.0), heavy, [push])
+    assert any("no push lets the floor and the seat hold" in str(w) for w in ev.warnings)
+    assert not balanced(ev)
+    assert np.all(np.isfinite(ev.idp))
+
+
+def test_push_input_is_checked():
+    with pytest.raises(InputError, match="push"):
+        Support("hand_r", "rigid", UP, push=True)
+    with pytest.raises(InputError, match="push"):
+        Support("hand_r", "contact", UP, stiffness=1e4, push=True)
+    with pytest.raises(InputError, match="push"):
+        Rest("grip_r", "table.top", support=False, push=True)
+
+
+def test_a_rest_marked_push_reaches_the_evaluator_as_a_push():
+    from harsim_opt.scenario import evaluate_scenario, parse_scenario
+
+    text = """
+[subject]
+sex = "male"
+stature_m = 1.75
+mass_kg = 80
+[workplace.table]
+kind = "table"
+height = 0.75
+depth = 0.6
+width = 0.8
+position = [0.35, 0.0]
+[task]
+stance = "standing"
+[[task.rests]]
+part = "grip_r"
+surface = "table.top"
+push = true
+"""
+    ev, _ = evaluate_scenario(parse_scenario(text))
+    (push,) = [s for s in ev.supports if s.kind == "push"]
+    assert push.label == "grip_r on table.top"
+    assert np.all(ev.equilibrium_residual < 1e-9)
