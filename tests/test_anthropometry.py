@@ -357,6 +357,7 @@ EXPECTED_FRACTIONS = {  # (male, female), as listed in the design brief
     "shoulder_height": (0.818, 0.818), "elbow_height": (0.630, 0.630),
     "knee_height": (0.278, 0.276), "sitting_height": (0.523, 0.526),
     "acromial_height": (0.820, 0.820), "cervicale_height": (0.864, 0.857),
+    "chest_height": (0.7351, 0.7194), "chest_depth": (0.1446, 0.1520),
     "head_neck": (0.1395, 0.1405), "trunk_cerv_midh": (0.3465, 0.3544),
 }
 

@@ -187,6 +187,11 @@ def test_crate_handles_mass_and_centre():
     assert c.obstacles()["box"].signed_distance(c.centre_of_mass) == pytest.approx(-0.15)
     custom = Crate(handles={"l": [0.0, 0.1, 0.2], "r": [0.0, -0.1, 0.2]})
     np.testing.assert_allclose(custom.points()["handle_l"], custom.position + [0, 0.1, 0.2])
+    back = c.surfaces()["back"]  # the face toward the subject, where a chest touches it
+    np.testing.assert_allclose(back.normal, [-1.0, 0.0, 0.0])
+    assert back.height(np.array([0.26, 0.1, 0.2])) == pytest.approx(0.0)
+    assert back.contains(np.array([0.26, 0.19, 0.32]))
+    assert not back.contains(np.array([0.26, 0.21, 0.2]))
 
 
 def test_shelf_and_floor():

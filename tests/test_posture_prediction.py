@@ -4,12 +4,14 @@ reference, and a property test over random reachable targets."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from harsim_opt.anthropometry import Subject
+from harsim_opt.anthropometry import Subject, dimensions
 from harsim_opt.body import (
     DOF_INDEX,
     build_skeleton,
@@ -20,6 +22,7 @@ from harsim_opt.body import (
     set_joints,
     set_spine_zones,
 )
+from harsim_opt.body.kinematics import segment_index, to_world
 from harsim_opt.constants import GRAVITY
 from harsim_opt.environment import Crate, Seat, Table, Workplace
 from harsim_opt.errors import InputError
@@ -34,6 +37,8 @@ from harsim_opt.posture import (
     predict_posture,
     reduced_map,
 )
+from harsim_opt.posture.bodyparts import body_point
+from harsim_opt.scenario import evaluate_scenario, load_scenario
 
 MARGIN = Settings().balance_margin
 
@@ -439,3 +444,42 @@ def test_hands_next_to_a_table_top_converge():
     assert r.converged and r.feasible, (r.status, r.target_distance)
     assert any(a.startswith("penetration fingertip") for a in r.active)
     assert max(r.target_distance.values()) < 1e-3
+
+
+@pytest.mark.parametrize("sex", ["male", "female"])
+def test_the_chest_point_stands_at_ansur_chest_height_and_depth(sex):
+    skel = build_skeleton(Subject.from_percentiles(sex, 50, 50))
+    dims = dimensions(skel.subject)
+
+    def world(q, bp):
+        p = pose(skel, q[None])
+        return to_world(p.frames[:, segment_index(bp.segment)], bp.local)[0]
+
+    neutral = skel.neutral["standing"]
+    chest, back = body_point(skel, "chest"), body_point(skel, "upper_back")
+    c, b = world(neutral, chest), world(neutral, back)
+    assert chest.segment.startswith("T")
+    assert c[2] == pytest.approx(dims.chest_height, abs=1e-9)
+    assert c[0] - b[0] == pytest.approx(dims.chest_depth, abs=1e-9)
+    bent = neutral.copy()
+    bent[DOF_INDEX["T12/L1_flexion"]] += 0.3  # it moves with the trunk
+    assert world(bent, chest)[2] < c[2] - 0.01
+
+
+def test_a_crate_held_against_the_chest_keeps_the_trunk_upright():
+    """Validation case 3: with the chest resting on the crate's back face the trunk leans
+    back a few degrees; without the rest the prediction leaned back about 30 deg."""
+    case = Path(__file__).parents[1] / "studies" / "validation" / "case03_crate_close.toml"
+    sc = load_scenario(case)
+    skel = build_skeleton(sc.subject)
+    ev, _ = evaluate_scenario(sc, skel)
+    assert ev.prediction["feasible"]
+    p = pose(skel, ev.q)
+    hip = 0.5 * (landmark(skel, p, "hip_l") + landmark(skel, p, "hip_r"))[0]
+    shoulder = 0.5 * (landmark(skel, p, "shoulder_l") + landmark(skel, p, "shoulder_r"))[0]
+    lean = np.degrees(np.arctan2(hip[0] - shoulder[0], shoulder[2] - hip[2]))
+    assert lean < 12.0
+    chest = body_point(skel, "chest")
+    point = to_world(p.frames[:, segment_index(chest.segment)], chest.local)[0]
+    back = sc.workplace.surface("crate.back")
+    assert abs(back.height(point)) < 2e-3

@@ -28,6 +28,8 @@ knee_height            floor to mid-patella                        ANSUR II by s
 sitting_height         seat to vertex                              ANSUR II by sex
 acromial_height        floor to acromion                           ANSUR II by sex
 cervicale_height       floor to C7 spinous process                 ANSUR II by sex
+chest_height           floor to the chest point (nipple level)     ANSUR II by sex
+chest_depth            chest depth at the chest point              ANSUR II by sex
 head_neck              vertex to cervicale (de Leva VERT-CERV)     de Leva 1996 by sex
 trunk_cerv_midh        cervicale to mid-hip (de Leva CERV-MIDH)    de Leva 1996 by sex
 =====================  ==========================================  ==================
@@ -39,7 +41,8 @@ Drillis & Contini's unisex hip height (their thigh 0.245 and shank 0.246 put the
 ANSUR II ratios are ``mean_ratio_to_stature`` of ``ansur_summary.csv`` (computed from
 the raw public ANSUR II data, Gordon et al. 2014, unweighted), e.g. biacromial 0.2368
 male / 0.2244 female, hip 0.1970 / 0.2174, knee 0.2780 / 0.2756, sitting 0.5231 /
-0.5262, acromial 0.8203 / 0.8198, cervicale 0.8639 / 0.8570. De Leva ratios are mean
+0.5262, acromial 0.8203 / 0.8198, cervicale 0.8639 / 0.8570, chest height 0.7351 /
+0.7194, chest depth 0.1446 / 0.1520. De Leva ratios are mean
 segment length / mean sample stature (1741 mm male, 1735 mm female) of
 ``segment_inertia_deleva.csv``: VERT-CERV 0.1395 / 0.1405, CERV-MIDH 0.3465 / 0.3544.
 
@@ -86,6 +89,8 @@ FRACTION_SOURCES: dict[str, tuple[str, ...]] = {
     "sitting_height": ("ansur", "sittingheight"),
     "acromial_height": ("ansur", "acromialheight"),
     "cervicale_height": ("ansur", "cervicaleheight"),
+    "chest_height": ("ansur", "chestheight"),
+    "chest_depth": ("ansur", "chestdepth"),
     "head_neck": ("deleva", "VERT", "CERV"),
     "trunk_cerv_midh": ("deleva", "CERV", "MIDH"),
 }
@@ -120,6 +125,8 @@ class Dimensions:
     sitting_height: float
     acromial_height: float
     cervicale_height: float
+    chest_height: float
+    chest_depth: float
     head_neck: float
     trunk_cerv_midh: float
     #: (24,) vertebral-body + disc-below height per vertebra, VERTEBRAE order, unscaled.

@@ -313,8 +313,9 @@ class Crate(Item):
     (``{"l": [...], "r": [...]}``, m): the left hand takes ``handle_l``. Uniform density:
     the centre of mass is the box centre.
 
-    Points: ``handle_l``, ``handle_r``, ``centre``. Surfaces: ``top``. Obstacles: the box
-    (for the legs only, see ``obstacle_for``).
+    Points: ``handle_l``, ``handle_r``, ``centre``. Surfaces: ``top`` and ``back`` (the
+    face toward the subject, at -x, normal -x: where a crate held against the chest
+    touches it). Obstacles: the box (for the legs only, see ``obstacle_for``).
     """
 
     mass: float = 20.0
@@ -362,8 +363,11 @@ class Crate(Item):
         return out
 
     def surfaces(self):
-        return {"top": Surface("top", self.position + np.array([0, 0, self.size[2]]), _Z, _X,
-                               (self.size[0] / 2, self.size[1] / 2))}
+        dx, dy, dz = self.size / 2
+        return {"top": Surface("top", self.position + np.array([0, 0, 2 * dz]), _Z, _X,
+                               (dx, dy)),
+                "back": Surface("back", self.centre_of_mass - np.array([dx, 0, 0]), -_X,
+                                np.array([0.0, 1.0, 0.0]), (dy, dz))}
 
     def obstacles(self):
         return {"box": Box(self.centre_of_mass, self.size)}

@@ -40,6 +40,11 @@ LIMB_PARTS = {
 #: centre / stature). About 8.8 cm lumbar, 7.4 cm thoracic for 1.75 m.
 BACK_PARTS = {"lower_back": ("L3", 0.050), "upper_back": ("T7", 0.042)}
 
+#: The front of the chest (a crate held against it): ANSUR's chest point, at chest height,
+#: one chest depth in front of the upper back point, both in neutral standing; it moves
+#: with the thoracic vertebra at that height.
+CHEST = "chest"
+
 #: A point on the anterior distal thigh where a free hand rests (``one-handed`` with the
 #: hand on the thigh): fraction along the thigh and anterior offset, m.
 THIGH_HAND_REST = (0.8, 0.07)
@@ -78,7 +83,8 @@ class BodyPoint:
 def body_point(skeleton: Skeleton, part: str) -> BodyPoint:
     """The body point of a part name: a landmark (``grip_l``, ``heel_r``, ``seat_l``, ...),
     a limb part ``forearm_l``, ``upper_arm_r``, ``thigh_l``, ``thigh_distal_r``,
-    ``shank_l``, or a back point ``lower_back``/``upper_back``."""
+    ``shank_l``, a back point ``lower_back``/``upper_back`` or the front of the chest,
+    ``chest``."""
     from ..names import SEGMENTS
 
     if part in skeleton.landmarks:
@@ -92,15 +98,37 @@ def body_point(skeleton: Skeleton, part: str) -> BodyPoint:
         local = 0.5 * skeleton.segment_tip_local[i] \
             - depth * skeleton.subject.stature_m * np.array([1.0, 0.0, 0.0])
         return BodyPoint(part, vertebra, local, 0.0)
+    if part == CHEST:
+        return _chest(skeleton)
     kind, _, side = part.rpartition("_")
     if side in SIDES and kind in LIMB_PARTS:
         seg, frac, tissue = LIMB_PARTS[kind]
         name = f"{seg}_{side}"
         local = frac * skeleton.segment_tip_local[segment_index(name)]
         return BodyPoint(part, name, local, tissue)
-    known = sorted(set(skeleton.landmarks) | set(BACK_PARTS) | set(PART_GROUPS)
+    known = sorted(set(skeleton.landmarks) | set(BACK_PARTS) | {CHEST} | set(PART_GROUPS)
                    | {f"{k}_{s}" for k in LIMB_PARTS for s in SIDES})
     raise InputError("body part", part, f"must be one of {', '.join(known)}")
+
+
+def _chest(skeleton: Skeleton) -> BodyPoint:
+    """The chest point (:data:`CHEST`) on the thoracic vertebra nearest chest height."""
+    from ..anthropometry import dimensions
+    from ..body import pose
+    from ..names import VERTEBRAE
+
+    dims = dimensions(skeleton.subject)
+    p = pose(skeleton, skeleton.neutral["standing"][None])
+    back = body_point(skeleton, "upper_back")
+    back_world = p.frames[0, segment_index(back.segment)] @ np.append(back.local, 1.0)
+    front = np.array([back_world[0] + dims.chest_depth, back_world[1], dims.chest_height])
+    thoracic = [v for v in VERTEBRAE if v.startswith("T")]
+    centres = [p.frames[0, segment_index(v)] @ np.append(
+        0.5 * skeleton.segment_tip_local[segment_index(v)], 1.0) for v in thoracic]
+    vertebra = thoracic[int(np.argmin([abs(c[2] - front[2]) for c in centres]))]
+    frame = p.frames[0, segment_index(vertebra)]
+    local = frame[:3, :3].T @ (front - frame[:3, 3])
+    return BodyPoint(CHEST, vertebra, local, 0.0)
 
 
 def expand_part(part: str) -> tuple[str, ...]:
