@@ -45,6 +45,10 @@ def bench_evaluate(sizes=(1, 100, 1000, 10_000)) -> None:
     q[:, 6:] += rng.uniform(-0.05, 0.05, size=q[:, 6:].shape)
     timed("evaluate, 1000 sitting postures with a backrest contact",
           lambda: evaluate(sk, q, loads, backrest), per=1000, repeat=1)
+    push = [Support("hand_r", "contact", [[0, 0, 1.0]], point="grip_r", push=True)]
+    q = q[:100]
+    timed("evaluate, 100 sitting postures with a hand push (cone program)",
+          lambda: evaluate(sk, q, loads[:1], push), per=100, repeat=1)
 
 
 def bench_fem(n: int = 10_000) -> None:
