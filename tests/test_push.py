@@ -13,6 +13,7 @@ from harsim_opt.body import DOF_INDEX, build_skeleton
 from harsim_opt.errors import InputError
 from harsim_opt.evaluate import DISC_LEVELS, evaluate
 from harsim_opt.loads.model import PointLoad, Support
+from harsim_opt.loads.push import PushProgram, solve_program
 from harsim_opt.posture import Rest
 from harsim_opt.pressure import HARSIM_MOMENT_ARM
 
@@ -148,3 +149,49 @@ push = true
     (push,) = [s for s in ev.supports if s.kind == "push"]
     assert push.label == "grip_r on table.top"
     assert np.all(ev.equilibrium_residual < 1e-9)
+
+
+def _cvxpy_reference(prog: PushProgram) -> np.ndarray:
+    """The same cone program written plainly in cvxpy (the readable reference)."""
+    import cvxpy as cp
+
+    from harsim_opt.loads.push import _EPSILON
+
+    R, B, F = prog.A_push.shape[1], prog.A_base.shape[1], prog.A_free.shape[1]
+    x, lam, f = cp.Variable(R), cp.Variable(B), cp.Variable(F)
+    held = cp.hstack([x, lam])
+    moment = cp.hstack([cp.norm(prog.M0[k] + prog.Ma[k] @ x) for k in range(len(prog.N0))])
+    disc = prog.N0 + prog.Na @ x + moment / HARSIM_MOMENT_ARM
+    cons = [prog.A_push @ x + prog.A_base @ lam + prog.A_free @ f == prog.b]
+    cons += [held[i] >= 0 for i, _ in prog.contacts]
+    cons += [cp.norm(held[i + 1:i + 3]) <= mu * held[i] for i, mu in prog.contacts if mu]
+    cp.Problem(cp.Minimize(cp.sum(cp.pos(disc)) + _EPSILON * cp.sum_squares(x)),
+               cons).solve(solver=cp.SCS, eps=1e-9, max_iters=200_000)
+    return x.value
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_the_clarabel_program_matches_its_cvxpy_reference(seed):
+    """Random feasible programs (two pushes, one with friction; a base of sole corners and
+    a sticking seat; free floor components): the hand-built cone program and its plain
+    cvxpy statement (solved by another solver, SCS) find the same pushes."""
+    rng = np.random.default_rng(seed)
+    K = len(DISC_LEVELS)
+    sizes, mus = [3, 1, 3, 1, 1, 1, 1], [0.5, 0.0, 0.4, 0.0, 0.0, 0.0, 0.0]
+    contacts = tuple((int(i), mu) for i, mu in zip(np.cumsum([0] + sizes)[:-1], mus))
+    R, B = 4, 7
+    held0 = np.zeros(R + B)
+    for i, mu in contacts:  # a strictly feasible point makes the program feasible
+        held0[i] = rng.uniform(0.05, 0.3)
+        if mu:
+            held0[i + 1:i + 3] = rng.uniform(-0.3, 0.3, 2) * mu * held0[i]
+    A_push, A_base = rng.normal(size=(6, R)), rng.normal(size=(6, B))
+    A_free = np.eye(6)[:, [0, 1, 5]]
+    prog = PushProgram(rng.uniform(0.1, 0.6, K), rng.normal(0, 0.3, (K, R)),
+                       rng.normal(0, 0.01, (K, 3)), rng.normal(0, 0.05, (K, 3, R)),
+                       A_push, A_base, A_free,
+                       A_push @ held0[:R] + A_base @ held0[R:] + A_free @ rng.normal(size=3),
+                       contacts)
+    x = solve_program(prog)
+    np.testing.assert_allclose(x, _cvxpy_reference(prog), atol=2e-3)

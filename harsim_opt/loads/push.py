@@ -28,17 +28,18 @@ segments are left out of this choice (they then share the rest by stiffness, wit
 pushes applied as loads). Limb strength is not limited (no strength data in the project's
 references): the arm and leg joint loads a push asks for are in the evaluation.
 
-It is a small second-order cone program per posture, written once with cvxpy parameters
-and solved with Clarabel.
+It is a small second-order cone program per posture (:class:`PushProgram`), solved with
+the interior-point solver Clarabel (installed with cvxpy; OSQP solves no cones). The
+tests check it against the same program written in cvxpy.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..anthropometry import dimensions
 from ..body.kinematics import Pose, landmark, segment_index
@@ -50,7 +51,7 @@ from .applied import Wrenches
 from .model import Support
 from .transfer import ARM_SEGMENT_IDS, arm_toward_head, spine_weights
 
-__all__ = ["PushSolution", "push_forces", "sole_corners"]
+__all__ = ["PushProgram", "PushSolution", "push_forces", "sole_corners", "solve_program"]
 
 #: Levels whose disc compression the pushes relieve: those with a disc.
 _LEVELS = len(LEVELS) - 2
@@ -93,35 +94,83 @@ def _contact_rows(sizes: Sequence[int], friction: Sequence[float]) -> tuple:
     return tuple((int(i), float(mu)) for i, mu in zip(starts, friction, strict=True))
 
 
-@lru_cache(maxsize=32)
-def _problem(n_push: int, n_base: int, n_free: int, contacts: tuple):
-    """The cvxpy problem of one structure: ``n_push`` push rows x and ``n_base`` base rows
-    (sole corners, contact normals and tangents), each contact ``(normal row, μ)`` of
-    ``contacts`` (rows of ``[x; lam]``) pushing and, with μ > 0, its two tangent rows
-    within its friction cone; ``n_free`` free base components (floor friction and
-    torsion, or any wrench of a rigid support). The parameters are filled per posture."""
-    import cvxpy as cp
+@dataclass(frozen=True)
+class PushProgram:
+    """One posture's cone program, in kN and kN·m (module docstring). Unknowns: push rows
+    ``x (R,)``, base rows ``lam (B,)`` (contact normals and tangents, sole corners) and
+    free base components ``(F,)``. Disc level k's compression is ``N0 + Na x`` and its
+    bending moment vector ``M0 + Ma x``; equilibrium reads ``A_push x + A_base lam +
+    A_free f = b``; ``contacts`` lists ``(row, μ)`` of every contact over ``[x; lam]``:
+    that row (its normal) pushes and, with μ > 0, the next two (its tangents) stay within
+    μ times it."""
 
-    x = cp.Variable(n_push)
-    N0, Na = cp.Parameter(_LEVELS), cp.Parameter((_LEVELS, n_push))
-    M0, Ma = cp.Parameter(3 * _LEVELS), cp.Parameter((3 * _LEVELS, n_push))
-    Ax, b = cp.Parameter((6, n_push)), cp.Parameter(6)
-    params, balance, held = [N0, Na, M0, Ma, Ax, b], Ax @ x, x
-    if n_base:
-        lam, Ab = cp.Variable(n_base), cp.Parameter((6, n_base))
-        params.append(Ab)
-        balance, held = balance + Ab @ lam, cp.hstack([x, lam])
-    if n_free:
-        Af = cp.Parameter((6, n_free))
-        params.append(Af)
-        balance = balance + Af @ cp.Variable(n_free)
-    normals = [i for i, _ in contacts]
-    cones = [cp.norm(held[i + 1:i + 3], 2) <= mu * held[i] for i, mu in contacts if mu]
-    moment = cp.reshape(M0 + Ma @ x, (_LEVELS, 3), order="C")
-    disc = N0 + Na @ x + cp.norm(moment, 2, axis=1) / HARSIM_MOMENT_ARM
-    prob = cp.Problem(cp.Minimize(cp.sum(cp.pos(disc)) + _EPSILON * cp.sum_squares(x)),
-                      [balance == b, held[normals] >= 0] + cones)
-    return prob, x, params
+    N0: np.ndarray
+    Na: np.ndarray
+    M0: np.ndarray
+    Ma: np.ndarray
+    A_push: np.ndarray
+    A_base: np.ndarray
+    A_free: np.ndarray
+    b: np.ndarray
+    contacts: tuple
+
+
+def solve_program(prog: PushProgram) -> np.ndarray | None:
+    """The push rows ``x`` (kN) of the least summed disc compression, by Clarabel; None if
+    the program has no solution.
+
+    Unknowns ``[x, lam, f, t, s]``: ``t_k >= max(0, N_k + s_k / d)`` and ``s_k >= |M_k|``
+    (a second-order cone per level) turn the objective ``Σ t_k + ε |x|²`` into a
+    quadratic cone program."""
+    import clarabel
+
+    R, B, F, K = prog.A_push.shape[1], prog.A_base.shape[1], prog.A_free.shape[1], _LEVELS
+    n = R + B + F + 2 * K
+    ix, it, is_ = np.arange(R), R + B + F + np.arange(K), R + B + F + K + np.arange(K)
+    held = np.arange(R + B)
+    rows, rhs, cones = [], [], []
+
+    def block(A, b, cone):
+        rows.append(A)
+        rhs.append(b)
+        cones.append(cone)
+
+    A = np.zeros((6, n))
+    A[:, :R + B + F] = np.hstack([prog.A_push, prog.A_base, prog.A_free])
+    block(A, prog.b, clarabel.ZeroConeT(6))
+    A = np.zeros((K, n))                       # N_k + s_k / d - t_k <= 0
+    A[:, ix], A[np.arange(K), it], A[np.arange(K), is_] = prog.Na, -1.0, 1.0 / HARSIM_MOMENT_ARM
+    block(A, -prog.N0, clarabel.NonnegativeConeT(K))
+    A = np.zeros((K, n))                       # t_k >= 0
+    A[np.arange(K), it] = -1.0
+    block(A, np.zeros(K), clarabel.NonnegativeConeT(K))
+    normals = [i for i, _ in prog.contacts]
+    A = np.zeros((len(normals), n))
+    A[np.arange(len(normals)), held[normals]] = -1.0
+    block(A, np.zeros(len(normals)), clarabel.NonnegativeConeT(len(normals)))
+    for k in range(K):                         # (s_k, M_k) in the second-order cone
+        A = np.zeros((4, n))
+        A[0, is_[k]] = -1.0
+        A[1:, ix] = -prog.Ma[k]
+        block(A, np.concatenate([[0.0], prog.M0[k]]), clarabel.SecondOrderConeT(4))
+    for i, mu in prog.contacts:                # (μ N, T1, T2) in the friction cone
+        if mu:
+            A = np.zeros((3, n))
+            A[0, held[i]], A[1, held[i + 1]], A[2, held[i + 2]] = -mu, -1.0, -1.0
+            block(A, np.zeros(3), clarabel.SecondOrderConeT(3))
+    P = np.zeros((n, n))
+    P[ix, ix] = 2.0 * _EPSILON
+    q = np.zeros(n)
+    q[it] = 1.0
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    solver = clarabel.DefaultSolver(sp.triu(sp.csc_matrix(P), format="csc"), q,
+                                    sp.csc_matrix(np.vstack(rows)), np.concatenate(rhs),
+                                    cones, settings)
+    sol = solver.solve()
+    if str(sol.status) not in ("Solved", "AlmostSolved"):
+        return None
+    return np.asarray(sol.x)[:R]
 
 
 def _level_parts(weights, point, force, moment, nodes, axes):
@@ -156,8 +205,6 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
     (sides on the floor), the lower-body ``contacts`` at ``contact_points`` and, with
     ``free_base``, a rigid or elastic lower-body support that can carry any wrench.
     """
-    import cvxpy as cp
-
     n = p.n
     rows = [_rows(s) for s in pushes]
     seg = np.concatenate([[segment_index(s.segment)] * len(r)
@@ -195,26 +242,18 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
         w_app = spine_weights(applied.segment, toward)
         N0, B0 = _level_parts(w_app, applied.point, applied.force, applied.moment, nodes, axes)
         N0, B0 = N0.sum(-1), B0.sum(-2)
-        w_push = spine_weights(seg, toward)
-        Na, Ba = _level_parts(w_push, P, np.broadcast_to(U, P.shape), np.zeros_like(P),
-                              nodes, axes)
+        Na, Ba = _level_parts(spine_weights(seg, toward), P, np.broadcast_to(U, P.shape),
+                              np.zeros_like(P), nodes, axes)
         for k in range(n):
-            for relax in (False, True):
-                prob, var, params = _problem(len(U), Ab.shape[2],
-                                             6 if relax else free.shape[1], structure)
-                base_free = np.eye(6) if relax else free
-                values = [_KN * N0[k], Na[k], _KN * B0[k].reshape(-1),
-                          Ba[k].transpose(0, 2, 1).reshape(3 * _LEVELS, -1), Ax[k], _KN * b[k]]
-                values += [Ab[k]] * bool(Ab.shape[2]) + [base_free] * bool(base_free.shape[1])
-                for par, val in zip(params, values, strict=True):
-                    par.value = val
-                prob.solve(solver=cp.CLARABEL)
-                if prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-                    x[k], balanced[k] = var.value / _KN, not relax
+            for base_free in (free, np.eye(6)):  # then without the base's limits
+                found = solve_program(PushProgram(
+                    _KN * N0[k], Na[k], _KN * B0[k], Ba[k].transpose(0, 2, 1), Ax[k], Ab[k],
+                    base_free, _KN * b[k], structure))
+                if found is not None:
+                    x[k], balanced[k] = found / _KN, base_free is free
                     break
             else:
-                raise NumericalError(f"the pushes of posture {k} could not be chosen (the "
-                                     f"cone program ended {prob.status})")
+                raise NumericalError(f"the pushes of posture {k} could not be chosen")
         new = {}
         for side in SIDES:
             on_arm = np.isin(seg, ARM_SEGMENT_IDS[side])
