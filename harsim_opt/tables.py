@@ -26,7 +26,8 @@ def format_evaluation(ev, posture: int = 0, *, title: str = "", subject: str = "
               "(x along the distal segment, y left, z = x × y)"]
     for s in ev.supports:
         f = s.force[posture]
-        lines.append(f"support {s.label}: force [{f[0]:.1f}, {f[1]:.1f}, {f[2]:.1f}] N"
+        lines.append(f"{'push' if s.kind == 'push' else 'support'} {s.label}: force "
+                     f"[{f[0]:.1f}, {f[1]:.1f}, {f[2]:.1f}] N"
                      + ("" if s.active[posture] else " (open)"))
     for w in ev.warnings:
         if getattr(w, "posture", posture) == posture:
