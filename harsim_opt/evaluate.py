@@ -256,7 +256,7 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     warnings += _balance_warnings(sk, p, lower_results)
     warnings += _slip_warnings(upper + lower, list(upper_results) + lower_results)
     warnings += [PostureWarning("no push lets the floor and the seat hold the rest of the "
-                                "body: the pushes were chosen without their limits", int(k))
+                                "body: the pushes carry nothing", int(k))
                  for k in np.flatnonzero(unbalanced)]
     results = list(upper_results) + lower_results + push_results
     if dynamic:  # every load of the motion, reactions included, 1.2 times the static one

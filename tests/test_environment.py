@@ -192,6 +192,7 @@ def test_crate_handles_mass_and_centre():
     assert back.height(np.array([0.26, 0.1, 0.2])) == pytest.approx(0.0)
     assert back.contains(np.array([0.26, 0.19, 0.32]))
     assert not back.contains(np.array([0.26, 0.21, 0.2]))
+    assert not back.contains(np.array([0.26, 0.0, 0.34]))  # above the crate's top
 
 
 def test_shelf_and_floor():

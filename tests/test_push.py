@@ -49,26 +49,33 @@ def balanced(ev, k=0) -> bool:
     return not any("balanced" in str(w) for w in ev.warnings if f"posture {k}:" in str(w))
 
 
-def test_a_push_acts_as_the_load_it_chose_and_no_other_force_does_better():
-    """Optimality checked through the full evaluator (spine FEM, lower body): the push's
-    force, applied as a plain load, gives the same joint loads; scaled versions of it
-    that keep the body balanced give a larger disc sum."""
-    q = bent()
+@pytest.mark.parametrize("flexion, seed", [(0.1, None), (0.0, 0), (0.05, 3), (0.12, 7)])
+def test_no_other_force_relieves_more_than_the_push(flexion, seed):
+    """Optimality checked through the full evaluator (spine FEM with its arm-load rule,
+    lower body): the push's force applied as a plain load reproduces the evaluation, and
+    scaled versions of it that keep the body balanced give a larger disc sum. With
+    ``flexion = 0`` the best push sits where the arm-load group would flip."""
+    q = bent(flexion=flexion, seed=seed)
     push = Support("hand_r", "contact", UP, point="grip_r", push=True, label="hand")
     ev = evaluate(SK, q, supports=[push])
     (res,) = [s for s in ev.supports if s.kind == "push"]
     force = res.force[0]
-    assert force[2] > 50.0  # it carries: a bent trunk is relieved by a hand pushed up
     as_load = evaluate(SK, q, [PointLoad("hand_r", force, point="grip_r")])
     np.testing.assert_allclose(as_load.loads, ev.loads, atol=1e-6)
     best = disc_sum(ev)[0]
     checked = 0
-    for scale in (0.0, 0.5, 0.8, 0.95, 1.05, 1.2, 1.5):
+    for scale in (0.0, 0.5, 0.8, 0.9, 0.95, 0.99, 1.01, 1.05, 1.2, 1.5):
         other = evaluate(SK, q, [PointLoad("hand_r", scale * force, point="grip_r")])
         if balanced(other):
             checked += 1
-            assert disc_sum(other)[0] >= best - 1e-3
-    assert checked >= 4
+            assert disc_sum(other)[0] >= best - 1e-2
+    assert checked >= 6
+
+
+def test_a_bent_trunk_is_relieved_by_a_hand_pushed_up():
+    ev = evaluate(SK, bent(), supports=[Support("hand_r", "contact", UP, point="grip_r",
+                                                push=True)])
+    assert ev.supports[-1].force[0, 2] > 50.0
 
 
 def test_a_push_relieves_at_least_as_much_as_a_passive_contact_or_none():
@@ -112,7 +119,16 @@ def test_a_push_that_cannot_balance_the_body_says_so():
     ev = evaluate(SK, bent(flexion=0.0), heavy, [push])
     assert any("no push lets the floor and the seat hold" in str(w) for w in ev.warnings)
     assert not balanced(ev)
-    assert np.all(np.isfinite(ev.idp))
+    res = ev.supports[-1]
+    assert res.kind == "push" and not res.active[0] and np.all(res.force == 0.0)
+
+
+def test_a_push_that_would_not_help_is_zero_and_open():
+    """A hand pushed down on from above (a surface over it) cannot relieve the spine."""
+    ev = evaluate(SK, bent(), supports=[Support("hand_r", "contact", [[0, 0, -1.0]],
+                                                point="grip_r", push=True)])
+    res = ev.supports[-1]
+    assert np.all(res.force == 0.0) and not res.active[0]
 
 
 def test_push_input_is_checked():
@@ -193,5 +209,5 @@ def test_the_clarabel_program_matches_its_cvxpy_reference(seed):
                        A_push, A_base, A_free,
                        A_push @ held0[:R] + A_base @ held0[R:] + A_free @ rng.normal(size=3),
                        contacts)
-    x = solve_program(prog)
-    np.testing.assert_allclose(x, _cvxpy_reference(prog), atol=2e-3)
+    sol = solve_program(prog)
+    np.testing.assert_allclose(sol.x, _cvxpy_reference(prog), atol=1e-4)

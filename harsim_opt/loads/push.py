@@ -36,7 +36,8 @@ tests check it against the same program written in cvxpy.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from itertools import product
 
 import numpy as np
 import scipy.sparse as sp
@@ -49,7 +50,7 @@ from ..names import LEVELS, SEGMENTS, SIDES, VERTEBRAE
 from ..pressure import HARSIM_MOMENT_ARM
 from .applied import Wrenches
 from .model import Support
-from .transfer import ARM_SEGMENT_IDS, arm_toward_head, spine_weights
+from .transfer import ARM_SEGMENT_IDS, spine_weights
 
 __all__ = ["PushProgram", "PushSolution", "push_forces", "sole_corners", "solve_program"]
 
@@ -58,6 +59,9 @@ _LEVELS = len(LEVELS) - 2
 #: The problem is posed in kN (forces) and kN·m: in N, Clarabel misreads some well-posed
 #: problems as infeasible.
 _KN = 1e-3
+#: How far (kN) an arm's net force is kept from the arm-load rule's switch: the best
+#: push may lie at the switch, and the evaluator must read it on the program's side.
+_GROUP_MARGIN = 1e-6
 #: Weight of the squared push forces, per kN², beside the disc compressions (kN).
 _EPSILON = 1e-3
 
@@ -75,8 +79,8 @@ def sole_corners(sk: Skeleton, p: Pose, side: str) -> np.ndarray:
 @dataclass(frozen=True)
 class PushSolution:
     """``force (n, k, 3)`` N of each push on the body (world axes); ``balanced (n,)``
-    False where no push lets the floor and the seat hold the rest (the base was then
-    left free)."""
+    False where no push lets the floor and the seat hold the rest of the body (the pushes
+    then carry nothing)."""
 
     force: np.ndarray
     balanced: np.ndarray
@@ -102,7 +106,7 @@ class PushProgram:
     bending moment vector ``M0 + Ma x``; equilibrium reads ``A_push x + A_base lam +
     A_free f = b``; ``contacts`` lists ``(row, μ)`` of every contact over ``[x; lam]``:
     that row (its normal) pushes and, with μ > 0, the next two (its tangents) stay within
-    μ times it."""
+    μ times it; ``G x <= h`` holds each arm's pushes to one side of the arm-load rule."""
 
     N0: np.ndarray
     Na: np.ndarray
@@ -113,11 +117,21 @@ class PushProgram:
     A_free: np.ndarray
     b: np.ndarray
     contacts: tuple
+    G: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    h: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
-def solve_program(prog: PushProgram) -> np.ndarray | None:
-    """The push rows ``x`` (kN) of the least summed disc compression, by Clarabel; None if
-    the program has no solution.
+@dataclass(frozen=True)
+class ProgramSolution:
+    """``x`` the push rows (kN) and ``objective`` the program's optimal value."""
+
+    x: np.ndarray
+    objective: float
+
+
+def solve_program(prog: PushProgram) -> ProgramSolution | None:
+    """The push rows of the least summed disc compression, by Clarabel; None if the
+    program is infeasible (:class:`NumericalError` if the solver fails otherwise).
 
     Unknowns ``[x, lam, f, t, s]``: ``t_k >= max(0, N_k + s_k / d)`` and ``s_k >= |M_k|``
     (a second-order cone per level) turn the objective ``Σ t_k + ε |x|²`` into a
@@ -158,6 +172,10 @@ def solve_program(prog: PushProgram) -> np.ndarray | None:
             A = np.zeros((3, n))
             A[0, held[i]], A[1, held[i + 1]], A[2, held[i + 2]] = -mu, -1.0, -1.0
             block(A, np.zeros(3), clarabel.SecondOrderConeT(3))
+    if len(prog.h):                            # G x <= h
+        A = np.zeros((len(prog.h), n))
+        A[:, ix] = prog.G
+        block(A, prog.h, clarabel.NonnegativeConeT(len(prog.h)))
     P = np.zeros((n, n))
     P[ix, ix] = 2.0 * _EPSILON
     q = np.zeros(n)
@@ -168,9 +186,12 @@ def solve_program(prog: PushProgram) -> np.ndarray | None:
                                     sp.csc_matrix(np.vstack(rows)), np.concatenate(rhs),
                                     cones, settings)
     sol = solver.solve()
-    if str(sol.status) not in ("Solved", "AlmostSolved"):
+    status = clarabel.SolverStatus
+    if sol.status in (status.Solved, status.AlmostSolved):
+        return ProgramSolution(np.asarray(sol.x)[:R], float(sol.obj_val))
+    if sol.status in (status.PrimalInfeasible, status.AlmostPrimalInfeasible):
         return None
-    return np.asarray(sol.x)[:R]
+    raise NumericalError(f"the pushes' cone program failed ({sol.status})")
 
 
 def _level_parts(weights, point, force, moment, nodes, axes):
@@ -191,6 +212,20 @@ def _wrench_columns(directions: np.ndarray, points: np.ndarray) -> np.ndarray:
     along ``directions (r, 3)`` at world ``points (n, r, 3)``."""
     d = np.broadcast_to(directions, points.shape)
     return np.concatenate([d, np.cross(points, d)], axis=-1).swapaxes(1, 2)
+
+
+def _free_base(n: int, any_wrench: bool, sole_height) -> np.ndarray:
+    """``(n, 6, F)`` the base's free components: any wrench (a rigid or elastic support
+    under the pelvis or legs) or, with feet on the floor, its horizontal force at the
+    soles' height ``(n,)`` and a free moment about the vertical; none otherwise."""
+    if any_wrench:
+        return np.broadcast_to(np.eye(6), (n, 6, 6))
+    if sole_height is None:
+        return np.zeros((n, 6, 0))
+    out = np.zeros((n, 6, 3))
+    out[:, 0, 0] = out[:, 1, 1] = out[:, 5, 2] = 1.0
+    out[:, 4, 0], out[:, 3, 1] = sole_height, -sole_height  # (0, 0, z) x force
+    return out
 
 
 def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Support],
@@ -218,51 +253,56 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
                             np.concatenate([np.repeat(contact_points[:, i:i + 1], len(r), 1)
                                             for i, r in enumerate(base_rows)], axis=1))
             ] if contacts else []
+    soles = []
     for side in feet:
-        corners = sole_corners(sk, p, side)
-        at = np.concatenate([corners, np.zeros((n, 4, 1))], axis=-1)
+        height = 0.5 * (landmark(sk, p, f"heel_{side}")[:, 2]
+                        + landmark(sk, p, f"toe_{side}")[:, 2])
+        at = np.concatenate([sole_corners(sk, p, side),
+                             np.repeat(height[:, None, None], 4, axis=1)], axis=-1)
         base.append(_wrench_columns(np.array([0.0, 0.0, 1.0]), at))
+        soles.append(height)
     Ab = np.concatenate(base, axis=2) if base else np.zeros((n, 6, 0))
     sizes = [len(r) for r in rows] + [len(r) for r in base_rows] + [1] * (4 * len(feet))
     mus = [s.friction for s in pushes] + [s.friction for s in contacts] + [0.0] * (4 * len(feet))
     structure = _contact_rows(sizes, mus)
-    free = (np.eye(6) if free_base else
-            np.eye(6)[:, [0, 1, 5]] if feet else np.zeros((6, 0)))
+    free = _free_base(n, free_base, np.mean(soles, axis=0) if soles else None)
 
     f_app, m_app = applied.resultant(np.zeros((n, 3)))
     b = -np.concatenate([f_app, m_app], axis=1)
     Ax = _wrench_columns(U, P)
-    arm_force = {side: applied.select(np.isin(np.arange(len(SEGMENTS)), ARM_SEGMENT_IDS[side])
-                                      ).force.sum(axis=1) for side in SIDES}
     superior = axes[:, VERTEBRAE.index("T1"), 0]
-    toward = {side: arm_toward_head(arm_force[side], superior) for side in SIDES}
+    arm = {side: np.isin(seg, ARM_SEGMENT_IDS[side]) for side in SIDES}
+    a = {side: np.einsum("nj,nj->n", applied.select(np.isin(
+        np.arange(len(SEGMENTS)), ARM_SEGMENT_IDS[side])).force.sum(axis=1), superior)
+        for side in SIDES}  # each arm's net force on the trunk along T1's axis, N
+    g = {side: np.einsum("rj,nj->nr", U, superior) * arm[side] for side in SIDES}
+    pushed = [side for side in SIDES if arm[side].any()]
     x = np.zeros((n, len(U)))
-    balanced = np.ones(n, bool)
-    for _ in range(2):  # the arm group follows the arms' net force, pushes included
-        w_app = spine_weights(applied.segment, toward)
-        N0, B0 = _level_parts(w_app, applied.point, applied.force, applied.moment, nodes, axes)
+    best = np.full(n, np.inf)
+    # The arm-load rule puts an arm's loads on T1-T3 or C3-C7 by the sign of its net
+    # force on the trunk, pushes included: a jump in the objective. Each group choice of
+    # the pushed arms is its own program, the force held on its side; the best is kept.
+    for choice in product((True, False), repeat=len(pushed)):
+        toward = {side: a[side] > 0.0 for side in SIDES} | dict(
+            zip(pushed, (np.full(n, c) for c in choice), strict=True))
+        N0, B0 = _level_parts(spine_weights(applied.segment, toward), applied.point,
+                              applied.force, applied.moment, nodes, axes)
         N0, B0 = N0.sum(-1), B0.sum(-2)
         Na, Ba = _level_parts(spine_weights(seg, toward), P, np.broadcast_to(U, P.shape),
                               np.zeros_like(P), nodes, axes)
         for k in range(n):
-            for base_free in (free, np.eye(6)):  # then without the base's limits
-                found = solve_program(PushProgram(
-                    _KN * N0[k], Na[k], _KN * B0[k], Ba[k].transpose(0, 2, 1), Ax[k], Ab[k],
-                    base_free, _KN * b[k], structure))
-                if found is not None:
-                    x[k], balanced[k] = found / _KN, base_free is free
-                    break
-            else:
-                raise NumericalError(f"the pushes of posture {k} could not be chosen")
-        new = {}
-        for side in SIDES:
-            on_arm = np.isin(seg, ARM_SEGMENT_IDS[side])
-            total = arm_force[side] + np.einsum("nr,rj->nj", x[:, on_arm], U[on_arm])
-            new[side] = arm_toward_head(total, superior)
-        if all(np.array_equal(new[s], toward[s]) for s in SIDES):
-            break
-        toward = new
+            sign = np.array([-1.0 if c else 1.0 for c in choice])  # up: a + g x > 0
+            G = sign[:, None] * np.array([g[side][k] for side in pushed]).reshape(-1, len(U))
+            h = -sign * np.array([a[side][k] for side in pushed]) * _KN - _GROUP_MARGIN
+            sol = solve_program(PushProgram(
+                _KN * N0[k], Na[k], _KN * B0[k], Ba[k].transpose(0, 2, 1), Ax[k], Ab[k],
+                free[k], _KN * b[k], structure, G, h))
+            if sol is not None and sol.objective < best[k]:
+                best[k], x[k] = sol.objective, sol.x / _KN
     start = np.cumsum([0] + [len(r) for r in rows])
-    force = np.stack([np.einsum("nr,rj->nj", x[:, a:b_], U[a:b_])
-                      for a, b_ in zip(start[:-1], start[1:])], axis=1)
+    for i, j in zip(start[:-1], start[1:]):  # a push pressed by less than 1 mN is none
+        x[:, i:j] *= (x[:, i] > 1e-3)[:, None]
+    force = np.stack([np.einsum("nr,rj->nj", x[:, a_:b_], U[a_:b_])
+                      for a_, b_ in zip(start[:-1], start[1:])], axis=1)
+    balanced = np.isfinite(best)
     return PushSolution(force, balanced)
