@@ -75,8 +75,9 @@ def test_predictions_keep_the_in_vivo_ordering(result):
     assert result.metrics["harsim"]["r"] > 0.8
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="issue 5's acceptance is not met yet (MAE 0.23 MPa, "
-                   "cases 2, 4, 6 and 10 beyond 0.30): see docs/design.md, known limits")
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="issue 5's acceptance is not met yet (MAE 0.23 MPa, cases 2, 4, "
+                          "6 and 10 beyond 0.30): see docs/design.md, known limits")
 def test_acceptance_mae_and_every_case_within_030(result):
     """Issue 5's acceptance: MAE <= 0.107 MPa (HARSIM's own) and every case within
     0.30 MPa of the measured value. Strict: it fails as soon as the model meets it."""

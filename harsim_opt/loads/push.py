@@ -25,8 +25,12 @@ that just takes a level's compression to zero). N_k and M_k are the statics of
 everything above level k as the spine model carries it (the transfer rule of
 :mod:`harsim_opt.loads.transfer`), affine in ``x``; passive supports on the spine-borne
 segments are left out of this choice (they then share the rest by stiffness, with the
-pushes applied as loads). Limb strength is not limited (no strength data in the project's
-references): the arm and leg joint loads a push asks for are in the evaluation.
+pushes applied as loads). The arm-load rule makes N_k and M_k jump where a push flips
+the sign of its arm's net force on the trunk: each side of that switch is its own program
+and the better is kept. Where no push lets the floor and the seat hold the body, the
+pushes carry nothing (the evaluation warns). Limb strength is not limited (no strength
+data in the project's references): the arm and leg joint loads a push asks for are in the
+evaluation.
 
 It is a small second-order cone program per posture (:class:`PushProgram`), solved with
 the interior-point solver Clarabel (installed with cvxpy; OSQP solves no cones). The
@@ -290,8 +294,8 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
         N0, B0 = N0.sum(-1), B0.sum(-2)
         Na, Ba = _level_parts(spine_weights(seg, toward), P, np.broadcast_to(U, P.shape),
                               np.zeros_like(P), nodes, axes)
+        sign = np.array([-1.0 if c else 1.0 for c in choice])  # toward the head: a + g x > 0
         for k in range(n):
-            sign = np.array([-1.0 if c else 1.0 for c in choice])  # up: a + g x > 0
             G = sign[:, None] * np.array([g[side][k] for side in pushed]).reshape(-1, len(U))
             h = -sign * np.array([a[side][k] for side in pushed]) * _KN - _GROUP_MARGIN
             sol = solve_program(PushProgram(
