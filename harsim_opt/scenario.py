@@ -31,6 +31,7 @@ Layout (units are in the key names; angles in degrees, lengths in m, forces in N
     direction = [1, 0, 0]                # contact normal (the way the surface pushes)
     friction = 0.5      # a contact's friction coefficient: it sticks while pressed
     push = false        # true: pressed as hard as relieves the back most (a contact)
+    max_force_N = 150   # a push's largest normal force (optional)
     [options]
     pressure_model = "harsim"  # harsim | physiological
     dynamic = false     # x 1.2 for rapid movements
@@ -69,7 +70,7 @@ _POSTURE = {"base", "spread", "spine_deg", "head_deg", "joints_deg", "arm_elevat
             "arm_elevation_plane", "seat_height_m", "ground", "pelvis_tilt_deg"}
 _LOAD = {"segment", "point", "point_m", "force_N", "moment_Nm", "mass_kg", "label"}
 _SUPPORT = {"segment", "kind", "point", "point_m", "direction", "directions", "moments",
-            "stiffness_N_per_m", "gap_m", "label", "friction", "push"}
+            "stiffness_N_per_m", "gap_m", "label", "friction", "push", "max_force_N"}
 _OPTIONS = {"pressure_model", "dynamic", "strict", "feet_on_floor", "modulus_Pa"}
 BASES = ("standing", "sitting", "sitting_erect")
 
@@ -369,7 +370,8 @@ def _support(r: _Reader, t: dict, where: str) -> Support:
         t.get("segment"), t.get("kind"), np.array(directions), _point(r, t, where),
         np.array(moments).reshape(-1, 3), stiffness,
         r.number(t, "gap_m", where, default=0.0), str(t.get("label", "")),
-        r.number(t, "friction", where, default=0.0), r.boolean(t, "push", where, False)))
+        r.number(t, "friction", where, default=0.0), r.boolean(t, "push", where, False),
+        r.number(t, "max_force_N", where, positive=True) if "max_force_N" in t else None))
 
 
 def scenario_posture(skeleton: Skeleton, posture: dict) -> np.ndarray:

@@ -110,6 +110,9 @@ def test_evaluate_text(capsys):
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
      "segment = 'hand_l'\nkind = 'rigid'\ndirection = [0, 0, 1]\npush = true\n",
      ["support[0].push", "only a contact can be a push"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
+     "segment = 'hand_l'\nkind = 'contact'\ndirection = [0, 0, 1]\nmax_force_N = 100\n",
+     ["support[0].max_force", "only a push has a maximum force"]),
     ("validation = 3\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
      ["validation = 3", "must be a table", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.chair]\n"

@@ -211,3 +211,21 @@ def test_the_clarabel_program_matches_its_cvxpy_reference(seed):
                        contacts)
     sol = solve_program(prog)
     np.testing.assert_allclose(sol.x, _cvxpy_reference(prog), atol=1e-4)
+
+
+def test_a_capped_push_presses_at_most_its_cap():
+    q = bent()
+    free = evaluate(SK, q, supports=[Support("hand_r", "contact", UP, point="grip_r",
+                                             push=True)])
+    wanted = free.supports[-1].force[0, 2]
+    capped = evaluate(SK, q, supports=[Support("hand_r", "contact", UP, point="grip_r",
+                                               push=True, max_force=0.5 * wanted)])
+    assert capped.supports[-1].force[0, 2] == pytest.approx(0.5 * wanted, rel=1e-6)
+    assert disc_sum(capped)[0] > disc_sum(free)[0]
+    loose = evaluate(SK, q, supports=[Support("hand_r", "contact", UP, point="grip_r",
+                                              push=True, max_force=2.0 * wanted)])
+    assert loose.supports[-1].force[0, 2] == pytest.approx(wanted, rel=1e-6)
+    with pytest.raises(InputError, match="max_force"):
+        Support("hand_r", "contact", UP, max_force=100.0)
+    with pytest.raises(InputError, match="max_force"):
+        Rest("grip_r", "table.top", push=True, max_force=-5.0)

@@ -76,7 +76,8 @@ class Support:
     equilibrium keeps every pressed sticking contact stuck, they slide (frictionless).
     ``push``: a contact the person presses on to relieve the back; its force is not
     decided by stiffness but chosen as the one that relieves the spine most
-    (:mod:`harsim_opt.loads.push`), so it has no stiffness or gap.
+    (:mod:`harsim_opt.loads.push`), so it has no stiffness or gap. ``max_force`` (N) caps
+    a push's normal force (what the person can or will press with; None: no cap).
     """
 
     segment: str
@@ -89,6 +90,7 @@ class Support:
     label: str = ""
     friction: float = 0.0
     push: bool = False
+    max_force: float | None = None
 
     def __post_init__(self):
         _segment(self.segment, "support.segment")
@@ -137,6 +139,12 @@ class Support:
             raise InputError("support.push", self.push,
                              "a push carries what the person chooses: give it no stiffness "
                              "or gap")
+        if self.max_force is not None and not self.push:
+            raise InputError("support.max_force", self.max_force, "only a push has a "
+                             "maximum force (set push = true, or leave it out)")
+        if self.max_force is not None and not (np.isfinite(self.max_force)
+                                               and self.max_force > 0):
+            raise InputError("support.max_force", self.max_force, "must be positive, N")
         object.__setattr__(self, "directions", d)
         object.__setattr__(self, "moments", m)
         if not isinstance(self.point, str):

@@ -14,7 +14,7 @@ relation (N compression, M the bending moment at level k, d its equivalent exten
 
 * each push presses along its surface normal and never pulls, with a tangential part
   within μ times its normal force if the push has a friction coefficient μ (the friction
-  cone);
+  cone), and with at most its ``max_force`` if it has one;
 * the whole body stays in equilibrium on what else holds it: the floor under the feet
   (pushing up with its centre of pressure inside the soles, horizontal force and free
   moment free) and any contact under the pelvis or legs (a seat, pushing along its normal);
@@ -110,7 +110,8 @@ class PushProgram:
     bending moment vector ``M0 + Ma x``; equilibrium reads ``A_push x + A_base lam +
     A_free f = b``; ``contacts`` lists ``(row, μ)`` of every contact over ``[x; lam]``:
     that row (its normal) pushes and, with μ > 0, the next two (its tangents) stay within
-    μ times it; ``G x <= h`` holds each arm's pushes to one side of the arm-load rule."""
+    μ times it; ``G x <= h`` holds each arm's pushes to one side of the arm-load rule;
+    ``caps`` lists ``(row, largest normal force)`` of the pushes that have one."""
 
     N0: np.ndarray
     Na: np.ndarray
@@ -123,6 +124,7 @@ class PushProgram:
     contacts: tuple
     G: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     h: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    caps: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -176,6 +178,11 @@ def solve_program(prog: PushProgram) -> ProgramSolution | None:
             A = np.zeros((3, n))
             A[0, held[i]], A[1, held[i + 1]], A[2, held[i + 2]] = -mu, -1.0, -1.0
             block(A, np.zeros(3), clarabel.SecondOrderConeT(3))
+    if prog.caps:                              # a push's normal force <= its cap
+        A = np.zeros((len(prog.caps), n))
+        A[np.arange(len(prog.caps)), [held[i] for i, _ in prog.caps]] = 1.0
+        block(A, np.array([c for _, c in prog.caps]),
+              clarabel.NonnegativeConeT(len(prog.caps)))
     if len(prog.h):                            # G x <= h
         A = np.zeros((len(prog.h), n))
         A[:, ix] = prog.G
@@ -269,6 +276,9 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
     sizes = [len(r) for r in rows] + [len(r) for r in base_rows] + [1] * (4 * len(feet))
     mus = [s.friction for s in pushes] + [s.friction for s in contacts] + [0.0] * (4 * len(feet))
     structure = _contact_rows(sizes, mus)
+    caps = tuple((i, _KN * s.max_force) for (i, _), s in zip(structure[:len(pushes)], pushes,
+                                                            strict=True)
+                 if s.max_force is not None)
     free = _free_base(n, free_base, np.mean(soles, axis=0) if soles else None)
 
     f_app, m_app = applied.resultant(np.zeros((n, 3)))
@@ -300,7 +310,7 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
             h = -sign * np.array([a[side][k] for side in pushed]) * _KN - _GROUP_MARGIN
             sol = solve_program(PushProgram(
                 _KN * N0[k], Na[k], _KN * B0[k], Ba[k].transpose(0, 2, 1), Ax[k], Ab[k],
-                free[k], _KN * b[k], structure, G, h))
+                free[k], _KN * b[k], structure, G, h, caps))
             if sol is not None and sol.objective < best[k]:
                 best[k], x[k] = sol.objective, sol.x / _KN
     start = np.cumsum([0] + [len(r) for r in rows])

@@ -47,6 +47,7 @@ class ResolvedRest:
     required: bool = True
     friction: float = 0.0
     push: bool = False
+    max_force: float | None = None
 
 
 @dataclass(frozen=True)
@@ -112,7 +113,8 @@ def resolve_task(sk: Skeleton, task: Task, wp: Workplace, strategy) -> ResolvedT
                         and p.split("_")[0] in ("heel", "toe"))
             lab = r.label if len(expand_part(r.part)) == 1 else f"{p} on {r.surface}"
             rests.append(ResolvedRest(lab, bp, surf, r.support, r.stiffness, on_floor,
-                                      r.required, r.friction, r.push))
+                                      r.required, r.friction, r.push,
+                                      r.max_force))
 
     for r in task.rests:
         add_rest(r)

@@ -201,7 +201,8 @@ def supports_and_loads(prob: TaskProblem, st: IterateState):
         local = frame[:3, :3].T @ (skin - frame[:3, 3])
         supports.append(Support(r.point.segment, "contact", r.surface.normal[None],
                                 point=local, stiffness=r.stiffness, label=r.label,
-                                friction=r.friction, push=r.push))
+                                friction=r.friction, push=r.push,
+                                max_force=r.max_force))
     loads = []
     if prob.res.hold is not None:
         name, m, hands, _ = prob.res.hold

@@ -104,6 +104,9 @@ class Rest:
         lift the body, a hand on a table while bending over): the evaluator takes the
         force that relieves the spine most instead of the share its stiffness gives
         (:mod:`harsim_opt.loads.push`); no stiffness then.
+    max_force : float, optional
+        A push's largest normal force, N (what the person can or will press with); None:
+        no cap.
     required : bool
         True: the part is placed on the surface patch (a task, met within the rest
         tolerance). False: the part only may not sink below the surface's plane (a
@@ -121,6 +124,7 @@ class Rest:
     label: str = ""
     friction: float = 0.0
     push: bool = False
+    max_force: float | None = None
 
     def __post_init__(self):
         if not isinstance(self.surface, str) or self.surface.count(".") != 1:
@@ -136,6 +140,11 @@ class Rest:
         if self.push and (not self.support or self.stiffness is not None):
             raise InputError("rest.push", self.push, "a push is a support without stiffness: "
                              "it needs support = true and no stiffness")
+        if self.max_force is not None and not (
+                self.push and isinstance(self.max_force, (int, float))
+                and np.isfinite(self.max_force) and self.max_force > 0):
+            raise InputError("rest.max_force", self.max_force,
+                             "must be a positive force in N, on a push (push = true)")
         if not self.label:
             object.__setattr__(self, "label", f"{self.part} on {self.surface}")
 
