@@ -61,6 +61,9 @@ def _build(cls, table, where: str):
                              f"unknown key; allowed: {', '.join(sorted(fields))}")
     table = {k: None if v is False and "None" in str(fields[k].type) else v
              for k, v in table.items()}
+    for k, v in table.items():  # a flag must be true or false, not 1 or "yes"
+        if str(fields[k].type) == "bool" and not isinstance(v, bool):
+            raise InputError(f"{where}.{k}", v, "must be true or false")
     for k, v in table.items():  # text where the field wants numbers: name the field
         if isinstance(v, str) and "str" not in str(fields[k].type):
             raise InputError(f"{where}.{k}", v, f"must be a number (or numbers), not text: "

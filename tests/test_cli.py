@@ -113,6 +113,10 @@ def test_evaluate_text(capsys):
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
      "segment = 'hand_l'\nkind = 'contact'\ndirection = [0, 0, 1]\nmax_force_N = 100\n",
      ["support[0].max_force", "only a push has a maximum force"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.table]\n"
+     "kind = 'table'\nheight = 0.8\n[task]\nstance = 'standing'\n[[task.rests]]\n"
+     "part = 'grip_r'\nsurface = 'table.top'\npush = 1\n",
+     ["task.rests[0].push = 1", "must be true or false", "line 13"]),
     ("validation = 3\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
      ["validation = 3", "must be a table", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.chair]\n"
