@@ -1,7 +1,10 @@
 """Pushes (supports pressed to relieve the back): optimal through the whole evaluator,
-never worse than a passive contact or no support, in equilibrium, bad input refused."""
+never worse than a passive contact or no support (in the peak disc compression they
+minimise), in equilibrium, bad input refused."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +19,7 @@ from harsim_opt.loads.model import PointLoad, Support
 from harsim_opt.loads.push import PushProgram, solve_program
 from harsim_opt.posture import Rest
 from harsim_opt.pressure import HARSIM_MOMENT_ARM
+from harsim_opt.scenario import evaluate_scenario, parse_scenario
 
 SK = build_skeleton(Subject("male", 1.68, 70, age_group="40-49"))
 UP = [[0.0, 0.0, 1.0]]
@@ -39,10 +43,11 @@ def bent(n=1, flexion=0.1, seed=None):
 
 
 def disc_sum(ev) -> np.ndarray:
-    """What a push minimises: the disc compression N + |M|/d summed over the disc levels."""
+    """What a push minimises (N): the peak over the disc levels of the disc compression
+    N + |M|/d, plus 0.01 times their sum."""
     k = len(DISC_LEVELS)
-    return np.maximum(ev.compression[:, :k] + ev.bending[:, :k] / HARSIM_MOMENT_ARM,
-                      0.0).sum(axis=1)
+    c = np.maximum(ev.compression[:, :k] + ev.bending[:, :k] / HARSIM_MOMENT_ARM, 0.0)
+    return c.max(axis=1) + 0.01 * c.sum(axis=1)
 
 
 def balanced(ev, k=0) -> bool:
@@ -141,8 +146,6 @@ def test_push_input_is_checked():
 
 
 def test_a_rest_marked_push_reaches_the_evaluator_as_a_push():
-    from harsim_opt.scenario import evaluate_scenario, parse_scenario
-
     text = """
 [subject]
 sex = "male"
@@ -171,17 +174,18 @@ def _cvxpy_reference(prog: PushProgram) -> np.ndarray:
     """The same cone program written plainly in cvxpy (the readable reference)."""
     import cvxpy as cp
 
-    from harsim_opt.loads.push import _EPSILON
+    from harsim_opt.loads.push import _EPSILON, _SUM_WEIGHT
 
     R, B, F = prog.A_push.shape[1], prog.A_base.shape[1], prog.A_free.shape[1]
     x, lam, f = cp.Variable(R), cp.Variable(B), cp.Variable(F)
     held = cp.hstack([x, lam])
     moment = cp.hstack([cp.norm(prog.M0[k] + prog.Ma[k] @ x) for k in range(len(prog.N0))])
-    disc = prog.N0 + prog.Na @ x + moment / HARSIM_MOMENT_ARM
+    disc = cp.pos(prog.N0 + prog.Na @ x + moment / HARSIM_MOMENT_ARM)
     cons = [prog.A_push @ x + prog.A_base @ lam + prog.A_free @ f == prog.b]
     cons += [held[i] >= 0 for i, _ in prog.contacts]
     cons += [cp.norm(held[i + 1:i + 3]) <= mu * held[i] for i, mu in prog.contacts if mu]
-    cp.Problem(cp.Minimize(cp.sum(cp.pos(disc)) + _EPSILON * cp.sum_squares(x)),
+    cp.Problem(cp.Minimize(cp.max(disc) + _SUM_WEIGHT * cp.sum(disc)
+                           + _EPSILON * cp.sum_squares(x)),
                cons).solve(solver=cp.SCS, eps=1e-9, max_iters=200_000)
     return x.value
 
@@ -229,3 +233,17 @@ def test_a_capped_push_presses_at_most_its_cap():
         Support("hand_r", "contact", UP, max_force=100.0)
     with pytest.raises(InputError, match="max_force"):
         Rest("grip_r", "table.top", push=True, max_force=-5.0)
+
+
+def test_the_example_push_relieves_the_peak_more_than_a_passive_hand():
+    """studies/scenarios/reach_across_table_hand_push.toml, as written and with the
+    hand resting passively: the pressing hand carries more and lowers the peak IDP."""
+    path = (Path(__file__).parents[1] / "studies" / "scenarios"
+            / "reach_across_table_hand_push.toml")
+    text = path.read_text()
+    pushed, _ = evaluate_scenario(parse_scenario(text))
+    passive, _ = evaluate_scenario(parse_scenario(text.replace("push = true\n", "")))
+    hand = [s for s in pushed.supports if s.kind == "push"][0].force[0, 2]
+    rest = [s for s in passive.supports if s.label.startswith("grip_l")][0].force[0, 2]
+    assert hand > rest + 50.0
+    assert pushed.peak_idp()[0][0] < passive.peak_idp()[0][0] - 0.05e6

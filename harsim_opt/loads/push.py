@@ -6,11 +6,13 @@ stiffness, as in the seed paper: a passive rest (a backrest one leans on) carrie
 deformed spine puts on it. A push is active: its force is what the person chooses. The
 model takes the choice that relieves the spine most,
 
-    min  Σ_k max(0, N_k + |M_k| / d) + ε |x|²   over the push forces x (N),
+    min  max_k c_k + λ Σ_k c_k + ε |x|²,   c_k = max(0, N_k + |M_k| / d),
 
-the sum over the disc levels (L5/S1 ... C2/C3) of the disc compression of the pressure
-relation (N compression, M the bending moment at level k, d its equivalent extensor arm,
-:data:`harsim_opt.pressure.HARSIM_MOMENT_ARM`; zero in net tension), subject to
+over the push forces x (N): the peak over the disc levels (L5/S1 ... C2/C3) of the disc
+compression of the pressure relation (N compression, M the bending moment at level k, d
+its equivalent extensor arm, :data:`harsim_opt.pressure.HARSIM_MOMENT_ARM`; zero in net
+tension), which is what studies minimise, with their sum as a tie-breaker (λ = 0.01),
+subject to
 
 * each push presses along its surface normal and never pulls, with a tangential part
   within μ times its normal force if the push has a friction coefficient μ (the friction
@@ -20,8 +22,7 @@ relation (N compression, M the bending moment at level k, d its equivalent exten
   moment free) and any contact under the pelvis or legs (a seat, pushing along its normal);
   a rigid or elastic support there can carry anything.
 
-The small ``ε`` (1e-6 per N²) picks the least push among equally relieving ones (the push
-that just takes a level's compression to zero). N_k and M_k are the statics of
+The small ``ε`` (1e-6 per N²) picks the least push among equally relieving ones. N_k and M_k are the statics of
 everything above level k as the spine model carries it (the transfer rule of
 :mod:`harsim_opt.loads.transfer`), affine in ``x``; passive supports on the spine-borne
 segments are left out of this choice (they then share the rest by stiffness, with the
@@ -66,6 +67,9 @@ _KN = 1e-3
 #: How far (kN) an arm's net force is kept from the arm-load rule's switch: the best
 #: push may lie at the switch, and the evaluator must read it on the program's side.
 _GROUP_MARGIN = 1e-6
+#: Weight λ of the summed disc compressions beside the peak: among pushes that give the
+#: same peak, the one that relieves the other levels most.
+_SUM_WEIGHT = 0.01
 #: Weight of the squared push forces, per kN², beside the disc compressions (kN).
 _EPSILON = 1e-3
 
@@ -136,17 +140,18 @@ class ProgramSolution:
 
 
 def solve_program(prog: PushProgram) -> ProgramSolution | None:
-    """The push rows of the least summed disc compression, by Clarabel; None if the
-    program is infeasible (:class:`NumericalError` if the solver fails otherwise).
+    """The push rows of the least peak disc compression, by Clarabel; None if the program
+    is infeasible (:class:`NumericalError` if the solver fails otherwise).
 
-    Unknowns ``[x, lam, f, t, s]``: ``t_k >= max(0, N_k + s_k / d)`` and ``s_k >= |M_k|``
-    (a second-order cone per level) turn the objective ``Σ t_k + ε |x|²`` into a
-    quadratic cone program."""
+    Unknowns ``[x, lam, f, t, s, p]``: ``t_k >= max(0, N_k + s_k / d)``, ``s_k >= |M_k|``
+    (a second-order cone per level) and ``p >= t_k`` turn the objective
+    ``p + λ Σ t_k + ε |x|²`` into a quadratic cone program."""
     import clarabel
 
     R, B, F, K = prog.A_push.shape[1], prog.A_base.shape[1], prog.A_free.shape[1], _LEVELS
-    n = R + B + F + 2 * K
+    n = R + B + F + 2 * K + 1
     ix, it, is_ = np.arange(R), R + B + F + np.arange(K), R + B + F + K + np.arange(K)
+    ip = n - 1
     held = np.arange(R + B)
     rows, rhs, cones = [], [], []
 
@@ -163,6 +168,9 @@ def solve_program(prog: PushProgram) -> ProgramSolution | None:
     block(A, -prog.N0, clarabel.NonnegativeConeT(K))
     A = np.zeros((K, n))                       # t_k >= 0
     A[np.arange(K), it] = -1.0
+    block(A, np.zeros(K), clarabel.NonnegativeConeT(K))
+    A = np.zeros((K, n))                       # p >= t_k
+    A[np.arange(K), it], A[:, ip] = 1.0, -1.0
     block(A, np.zeros(K), clarabel.NonnegativeConeT(K))
     normals = [i for i, _ in prog.contacts]
     A = np.zeros((len(normals), n))
@@ -190,7 +198,7 @@ def solve_program(prog: PushProgram) -> ProgramSolution | None:
     P = np.zeros((n, n))
     P[ix, ix] = 2.0 * _EPSILON
     q = np.zeros(n)
-    q[it] = 1.0
+    q[it], q[ip] = _SUM_WEIGHT, 1.0
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     solver = clarabel.DefaultSolver(sp.triu(sp.csc_matrix(P), format="csc"), q,
