@@ -33,6 +33,9 @@ def test_all_cases_run_with_metrics(result, capsys):
     assert cal["loo_mae_MPa"] >= cal["mae_MPa"] - 1e-12  # held-out cannot beat in-sample
     assert result.thoracic is not None and result.thoracic["measured_MPa"] == 2.77
     assert len(result.table3) == 24
+    clean = int((result.cases.warnings == "").sum())
+    subset = [k for k in result.metrics if "no warnings" in k]
+    assert subset == ([f"harsim, no warnings ({clean})"] if 2 < clean < 10 else [])
     with capsys.disabled():
         print("\nvalidation:", {k: {a: round(b, 3) for a, b in v.items()}
                                 for k, v in result.metrics.items()})
@@ -76,7 +79,7 @@ def test_predictions_keep_the_in_vivo_ordering(result):
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 5's acceptance is not met yet (MAE 0.23 MPa, cases 2, 4, "
+                   reason="issue 5's acceptance is not met yet (MAE 0.25 MPa, cases 2, 4, "
                           "6 and 10 beyond 0.30): see docs/design.md, known limits")
 def test_acceptance_mae_and_every_case_within_030(result):
     """Issue 5's acceptance: MAE <= 0.107 MPa (HARSIM's own) and every case within

@@ -23,11 +23,12 @@ def format_validation(result) -> str:
     if warned:
         lines += ["", "* warnings (the prediction or the loads to read with care):"]
         lines += [f"  case {r.case}: {r.warnings}" for r in warned]
-    lines += ["", f"{'model':<16}{'MAE':>8}{'RMSE':>8}{'r':>8}   (MPa, against measured)"]
+    w = max(16, *(len(name) + 2 for name in result.metrics))
+    lines += ["", f"{'model':<{w}}{'MAE':>8}{'RMSE':>8}{'r':>8}   (MPa, against measured)"]
     for name, v in result.metrics.items():
-        lines.append(f"{name:<16}{v['mae_MPa']:8.3f}{v['rmse_MPa']:8.3f}{v['r']:8.3f}")
+        lines.append(f"{name:<{w}}{v['mae_MPa']:8.3f}{v['rmse_MPa']:8.3f}{v['r']:8.3f}")
         if "loo_mae_MPa" in v:
-            lines.append(f"{'  leave-one-out':<16}{v['loo_mae_MPa']:8.3f}"
+            lines.append(f"{'  leave-one-out':<{w}}{v['loo_mae_MPa']:8.3f}"
                          f"{v['loo_rmse_MPa']:8.3f}{v['loo_r']:8.3f}")
     lines += ["", _calibration_text(result.calibration)]
     if result.table3 is not None:

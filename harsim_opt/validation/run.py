@@ -148,6 +148,10 @@ def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "ha
                          **{f"loo_{k}": v for k, v in
                             metrics(cases.calibrated_loo_MPa, cases.measured_MPa).items()}}
     out["harsim_paper"] = metrics(cases.harsim_MPa, cases.measured_MPa)
+    clean = cases[cases.warnings == ""]
+    if 2 < len(clean) < len(cases):  # the cases whose prediction and loads carry no warning
+        out[f"{main_model}, no warnings ({len(clean)})"] = metrics(
+            clean[f"pred_{main_model}_MPa"], clean.measured_MPa)
     return ValidationResult(cases, out, calibration, case2, thoracic, main_model,
                             tuple(views))
 
