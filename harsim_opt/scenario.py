@@ -245,6 +245,11 @@ def _list(r: _Reader, data: dict, key: str) -> list:
 
 def _subject(r: _Reader, t: dict) -> Subject:
     r.keys(t, _SUBJECT, "subject")
+    both = [k for k in ("stature_m", "mass_kg") if k in t] and [
+        k for k in ("stature_percentile", "mass_percentile") if k in t]
+    if both:
+        r.fail(f"subject.{both[0]}", t[both[0]], "give measurements (stature_m, mass_kg) or "
+                                                 "percentiles, not both")
     try:
         if "stature_m" in t or "mass_kg" in t:
             return Subject(t.get("sex"), r.number(t, "stature_m", "subject"),
@@ -354,6 +359,10 @@ def _load(r: _Reader, t: dict, where: str) -> PointLoad:
 
 def _support(r: _Reader, t: dict, where: str) -> Support:
     r.keys(t, _SUPPORT, where)
+    if "direction" in t and "directions" in t:
+        r.fail(f"{where}.directions", t["directions"], "give direction or directions, not both")
+    if "moments" in t and not isinstance(t["moments"], list):
+        r.fail(f"{where}.moments", t["moments"], "must be a list of 3-vectors (axes)")
     if "direction" in t:
         directions = [r.vector(t, "direction", where)]
     elif "directions" in t:

@@ -32,16 +32,26 @@ import numpy as np
 
 from .errors import InputError
 
+#: Fields that are angles (rad), so that ``<name>_deg`` may give them in degrees.
+ANGLES = ("backrest_angle", "yaw")
 
-def _radians(table: dict) -> dict:
+
+def _radians(table: dict, where: str) -> dict:
     """Keys ending in ``_deg`` converted to rad under the name without the suffix."""
     out = {}
     for k, v in table.items():
         if isinstance(k, str) and k.endswith("_deg"):
+            if k[:-4] not in ANGLES:
+                raise InputError(f"{where}.{k}", v, f"only an angle may be given in degrees: "
+                                 f"{', '.join(a + '_deg' for a in ANGLES)}")
+            if k[:-4] in table:
+                raise InputError(f"{where}.{k}", v,
+                                 f"give {k[:-4]} (rad) or {k} (deg), not both")
             values = v if isinstance(v, list) else [v]
             if not all(isinstance(x, (int, float)) and not isinstance(x, bool)
                        for x in values):
-                raise InputError(k, v, "must be a number of degrees (or a list of them)")
+                raise InputError(f"{where}.{k}", v, "must be a number of degrees (or a list "
+                                 "of them)")
             out[k[:-4]] = ([float(np.radians(x)) for x in v] if isinstance(v, list)
                            else float(np.radians(v)))
         else:
@@ -53,7 +63,7 @@ def _build(cls, table, where: str):
     """``cls(**table)`` with unknown keys and bad values reported by field name."""
     if not isinstance(table, dict):
         raise InputError(where, table, "must be a table")
-    table = _radians(table)
+    table = _radians(table, where)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     for k in table:
         if k not in fields:
@@ -64,6 +74,10 @@ def _build(cls, table, where: str):
     for k, v in table.items():  # a flag must be true or false, not 1 or "yes"
         if str(fields[k].type) == "bool" and not isinstance(v, bool):
             raise InputError(f"{where}.{k}", v, "must be true or false")
+        if isinstance(v, bool) and str(fields[k].type) != "bool":
+            raise InputError(f"{where}.{k}", v, "must be a value, not true or false"
+                             + (" (false switches it off)" if "None" in str(fields[k].type)
+                                else ""))
     for k, v in table.items():  # text where the field wants numbers: name the field
         if isinstance(v, str) and "str" not in str(fields[k].type):
             raise InputError(f"{where}.{k}", v, f"must be a number (or numbers), not text: "

@@ -117,6 +117,25 @@ def test_evaluate_text(capsys):
      "kind = 'table'\nheight = 0.8\n[task]\nstance = 'standing'\n[[task.rests]]\n"
      "part = 'grip_r'\nsurface = 'table.top'\npush = 1\n",
      ["task.rests[0].push = 1", "must be true or false", "line 13"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
+     "segment = 'hand_l'\nkind = 'rigid'\ndirection = [0, 0, 1]\nmoments = 5\n",
+     ["support[0].moments = 5", "list of 3-vectors", "line 9"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\nstature_percentile = 5\n",
+     ["subject.stature_percentile", "not both", "line 5"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'standing'\n"
+     "strategy = 5\n", ["strategy = 5", "preset name"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'standing'\n"
+     "[[task.targets]]\nlandmark = 5\nposition = [0.3, 0, 1]\n",
+     ["task.targets[0].landmark = 5", "landmark name", "line 8"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.crate]\n"
+     "kind = 'crate'\nhandles = 5\n[task]\nstance = 'standing'\n",
+     ["workplace.crate.handles = 5", "l = [x, y, z]", "line 7"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.table]\n"
+     "kind = 'table'\nheight_deg = 50\n[task]\nstance = 'standing'\n",
+     ["workplace.table.height_deg = 50", "only an angle", "line 7"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.table]\n"
+     "kind = 'table'\nheight = true\n[task]\nstance = 'standing'\n",
+     ["workplace.table.height", "not true or false", "line 7"]),
     ("validation = 3\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
      ["validation = 3", "must be a table", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.chair]\n"

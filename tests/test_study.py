@@ -244,6 +244,25 @@ BAD = [
                                          "[scenario.subject]\nsex = \"male\"\n"
                                          "[scenario.posture]"),
      "scenario.subject", 8, "the [population] supplies the subjects"),
+    ("step too fine", GOOD.replace("min = 0.6", "min = 0.6\nstep = 1e-9"),
+     "variables.table_height.step", 20, "at most 20000"),
+    ("too many points", GOOD.replace("points = 5", "points = 1000000000"),
+     "method.points", 25, "must be <= 20000"),
+    ("reduced run not reduced", GOOD + "[reduced]\npoints = 20000\n",
+     "reduced.points", 27, "must be <= 20"),
+    ("person label not text", GOOD.replace('people = ["female P5", "male P95"]',
+                                           '[[population.person]]\nsex = "male"\n'
+                                           'stature_percentile = 50\nlabel = 5'),
+     "population.person[0].label", 9, "must be a string"),
+    ("measurements and percentiles", GOOD.replace(
+        'people = ["female P5", "male P95"]', '[[population.person]]\nsex = "male"\n'
+        'stature_m = 1.7\nmass_kg = 70\nstature_percentile = 50'),
+     "population.person[0].stature_percentile", 10, "not both"),
+    ("level without a disc", GOOD + '[objective]\nlevels = ["C1/C2"]\n',
+     "objective.levels", 27, "has no intervertebral disc"),
+    ("expression nested too deeply", GOOD.replace("${table_height}",
+                                                  "-" * 3000 + "${table_height}"),
+     "scenario.posture.spine_deg.lumbar[0]", 10, "nested too deeply"),
     ("unknown level", GOOD + '[objective]\nlevels = ["L6/L7"]\n',
      "objective.levels", 27, "unknown spinal level"),
     ("constraint without limit", GOOD + '[[constraint]]\nkind = "max_joint_moment"\n'

@@ -116,3 +116,11 @@ def test_a_prediction_that_did_not_converge_is_flagged():
         flag = ("not fully feasible" if not ev.prediction["feasible"]
                 else "stopped before it converged")
         assert any(flag in str(w) for w in ev.warnings), ev.warnings
+
+
+def test_a_folder_without_table2_cases_is_refused(tmp_path, capsys):
+    (tmp_path / "thoracic.toml").write_text(
+        (CASES / "thoracic_sitting_20kg_flexed_arms.toml").read_text())
+    code = main(["validate", "--cases", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2 and "no case of Table 2" in err and "Traceback" not in err

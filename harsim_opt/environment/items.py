@@ -343,9 +343,16 @@ class Crate(Item):
         object.__setattr__(self, "handle_height",
                            _length(self.handle_height, "crate.handle_height", allow_zero=True))
         if self.handles is not None:
-            h = {k: np.asarray(v, float) for k, v in self.handles.items()}
-            if any(v.shape != (3,) for v in h.values()):
-                raise InputError("crate.handles", self.handles, "offsets must be 3-vectors, m")
+            ok = isinstance(self.handles, Mapping) and set(self.handles) == {"l", "r"}
+            try:
+                h = {k: np.asarray(v, float) for k, v in self.handles.items()} if ok else {}
+            except (TypeError, ValueError):
+                ok = False
+            if not ok or any(v.shape != (3,) or not np.all(np.isfinite(v))
+                             for v in h.values()):
+                raise InputError("crate.handles", self.handles,
+                                 "must be {l = [x, y, z], r = [x, y, z]}: finite offsets "
+                                 "from the bottom centre, m")
             object.__setattr__(self, "handles", h)
 
     @property

@@ -22,16 +22,16 @@ subject to
   moment free) and any contact under the pelvis or legs (a seat, pushing along its normal);
   a rigid or elastic support there can carry anything.
 
-The small ``ε`` (1e-6 per N²) picks the least push among equally relieving ones. N_k and M_k are the statics of
-everything above level k as the spine model carries it (the transfer rule of
-:mod:`harsim_opt.loads.transfer`), affine in ``x``; passive supports on the spine-borne
-segments are left out of this choice (they then share the rest by stiffness, with the
-pushes applied as loads). The arm-load rule makes N_k and M_k jump where a push flips
-the sign of its arm's net force on the trunk: each side of that switch is its own program
-and the better is kept. Where no push lets the floor and the seat hold the body, the
-pushes carry nothing (the evaluation warns). Limb strength is not limited (no strength
-data in the project's references): the arm and leg joint loads a push asks for are in the
-evaluation.
+The small ``ε`` (1e-6 per N²) picks the least push among equally relieving ones. N_k and
+M_k are the statics of everything above level k as the spine model carries it (the
+transfer rule of :mod:`harsim_opt.loads.transfer`), affine in ``x``; passive supports on
+the spine-borne segments are left out of this choice (they then share the rest by
+stiffness, with the pushes applied as loads). The arm-load rule makes N_k and M_k jump
+where a push flips the sign of its arm's net force on the trunk: each side of that
+switch is its own program and the better is kept. Where no push lets the floor and the
+seat hold the body, the pushes carry nothing (the evaluation warns). Limb strength is
+not limited unless the task caps a push (``max_force``; no strength data in the project's
+references): the arm and leg joint loads a push asks for are in the evaluation.
 
 It is a small second-order cone program per posture (:class:`PushProgram`), solved with
 the interior-point solver Clarabel (installed with cvxpy; OSQP solves no cones). The

@@ -124,9 +124,13 @@ def resolve_strategy(strategy) -> Strategy | None:
             raise InputError("strategy", strategy,
                              f"must be one of {', '.join(STRATEGIES)}")
         return STRATEGIES[strategy]
+    if not isinstance(strategy, (list, tuple)) or not all(
+            isinstance(s, (str, Strategy)) for s in strategy):
+        raise InputError("strategy", strategy, f"must be a preset name or a list of them: "
+                         f"{', '.join(STRATEGIES)}")
     parts = [resolve_strategy(s) for s in strategy]
     if not parts:
-        return None
+        raise InputError("strategy", strategy, "must name at least one preset")
     out = parts[0]
     for p in parts[1:]:
         out = out.merged(p)

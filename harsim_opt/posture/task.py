@@ -51,6 +51,8 @@ class HandTarget:
     label: str = ""
 
     def __post_init__(self):
+        if not isinstance(self.landmark, str):
+            raise InputError("target.landmark", self.landmark, "must be a landmark name")
         if not isinstance(self.position, str):
             p = np.asarray(self.position, float)
             if p.shape != (3,) or not np.all(np.isfinite(p)):
@@ -127,6 +129,8 @@ class Rest:
     max_force: float | None = None
 
     def __post_init__(self):
+        if not isinstance(self.part, str):
+            raise InputError("rest.part", self.part, "must be a body part name")
         if not isinstance(self.surface, str) or self.surface.count(".") != 1:
             raise InputError("rest.surface", self.surface,
                              "must be a surface reference 'item.surface', e.g. 'table.top'")

@@ -70,6 +70,8 @@ def evaluate(text: str, values: Mapping[str, object], field: str = "expression")
         tree = ast.parse(source.strip(), mode="eval")
     except SyntaxError:
         raise InputError(field, text, f"not an expression; allowed: {ALLOWED}") from None
+    except (RecursionError, MemoryError):
+        raise InputError(field, f"{text[:60]}...", "is nested too deeply to read") from None
 
     def walk(node):
         if isinstance(node, ast.Expression):
@@ -100,4 +102,7 @@ def evaluate(text: str, values: Mapping[str, object], field: str = "expression")
             return _OPS[type(node.op)](left, right)
         raise InputError(field, text, f"not an allowed expression; allowed: {ALLOWED}")
 
-    return float(walk(tree))
+    try:
+        return float(walk(tree))
+    except RecursionError:
+        raise InputError(field, f"{text[:60]}...", "is nested too deeply to evaluate") from None

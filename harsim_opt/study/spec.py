@@ -159,6 +159,11 @@ REDUCED_MAXITER = 6
 REDUCED_POPSIZE = 5
 REDUCED_PRESCAN = 5
 REDUCED_XATOL = 0.01
+#: Largest pre-scan of a one-variable optimisation (evaluations per person).
+MAX_PRESCAN = 1000
+#: Largest values a ``[reduced]`` block may give: a reduced run is a quick check.
+_REDUCED_MAXIMA = {"points": 20, "samples": 200, "maxiter": 100, "popsize": 50,
+                   "prescan": 50}
 #: Categorical combinations checked when a study is read (each one's filled template).
 _CHECK_COMBINATIONS = 64
 
@@ -318,6 +323,17 @@ class Variable:
         n = self.points or points or 11
         return [self.upper if i == n - 1 else self.lower + i * self.span / (n - 1)
                 for i in range(n)]
+
+    def grid_size(self, points: int | None = None) -> int:
+        """How many values :meth:`grid` gives, counted without building them."""
+        if self.kind == "categorical":
+            return len(self.values)
+        if self.kind == "integer":
+            n = (int(self.upper) - int(self.lower)) // max(1, int(self.step or 1)) + 1
+            return min(n, self.points) if self.points is not None else n
+        if self.points is None and self.step:
+            return int(math.floor(self.span / self.step + 1e-9)) + 1
+        return self.points or points or 11
 
     def clip(self, x: float):
         """A continuous or integer value from the optimiser, inside the bounds."""
@@ -616,14 +632,19 @@ class _Reader:
             self.fail(f"{where}.{key}", v, "must be a list of strings")
         return list(v)
 
-    def levels(self, t: Mapping, key: str, where: str, default) -> tuple[str, ...]:
+    def levels(self, t: Mapping, key: str, where: str, default,
+               allowed: Sequence[str] = LEVELS) -> tuple[str, ...]:
+        """Spinal level names from ``allowed`` (intradiscal pressure: the disc levels)."""
         levels = self.string_list(t, key, where, list(default))
         if not levels:
             self.fail(f"{where}.{key}", levels, "must name at least one spinal level")
         for lv in levels:
             if lv not in LEVELS:
                 self.fail(f"{where}.{key}", lv, "unknown spinal level; allowed: "
-                          f"{', '.join(LEVELS)} (upper vertebra first)")
+                          f"{', '.join(allowed)} (upper vertebra first)")
+            if lv not in allowed:
+                self.fail(f"{where}.{key}", lv, "has no intervertebral disc (no pressure "
+                          f"there); allowed: {', '.join(allowed)}")
         return tuple(levels)
 
 
@@ -739,6 +760,11 @@ def _population(r: _Reader, data: Mapping) -> tuple[tuple[Person, ...], str]:
     for i, p in enumerate(persons):
         where = f"{w}.person[{i}]"
         r.keys(p, PERSON_KEYS, where)
+        both = [k for k in ("stature_m", "mass_kg") if k in p] and [
+            k for k in ("stature_percentile", "mass_percentile") if k in p]
+        if both:
+            r.fail(f"{where}.{both[0]}", p[both[0]], "give measurements (stature_m, mass_kg) "
+                                                     "or percentiles, not both")
         try:
             if "stature_m" in p or "mass_kg" in p:
                 s = Subject(p.get("sex"), r.number(p, "stature_m", where),
@@ -748,7 +774,8 @@ def _population(r: _Reader, data: Mapping) -> tuple[tuple[Person, ...], str]:
                 person = Person.from_percentiles(
                     p.get("sex"), r.number(p, "stature_percentile", where),
                     r.number(p, "mass_percentile", where, default=50.0),
-                    p.get("age_group", "20+"), p.get("label"))
+                    p.get("age_group", "20+"),
+                    r.string(p, "label", where) if "label" in p else None)
         except InputError as exc:
             if exc.source:
                 raise
@@ -840,8 +867,14 @@ def _variables(r: _Reader, data: Mapping) -> tuple[Variable, ...]:
             value = r.number(spec, "value", where, integer=integer)
             if not lo <= value <= hi:
                 r.fail(f"{where}.value", value, f"must lie in [min, max] = [{lo:g}, {hi:g}]")
-        out.append(Variable(name, kind, lo, hi, points=points, step=step, value=value,
-                            role=role, work=work, **common))
+        var = Variable(name, kind, lo, hi, points=points, step=step, value=value,
+                       role=role, work=work, **common)
+        if var.grid_size() > MAX_GRID:
+            key = "step" if step is not None and points is None else (
+                "points" if points is not None else "max")
+            r.fail(f"{where}.{key}", spec.get(key), f"gives {var.grid_size()} values; at most "
+                                                    f"{MAX_GRID} (a coarser step or fewer points)")
+        out.append(var)
     if not out:
         r.fail("variables", None, "a study needs at least one design variable "
                                   "([variables.NAME])")
@@ -852,7 +885,7 @@ def _objective(r: _Reader, t: Mapping) -> Objective:
     w = "objective"
     r.keys(t, OBJECTIVE_KEYS, w)
     r.choice(t, "measure", w, MEASURES, "peak_idp")
-    levels = r.levels(t, "levels", w, DISC_LEVELS)
+    levels = r.levels(t, "levels", w, DISC_LEVELS, DISC_LEVELS)
     default = "percentile" if "percentile" in t else "worst"
     aggregate = r.choice(t, "aggregate", w, AGGREGATES, default)
     percentile = None
@@ -892,7 +925,8 @@ def _constraints(r: _Reader, data: Mapping) -> tuple[Constraint, ...]:
             params["joint"] = _joint(r, c, where)
         if "levels" in allowed:
             default = ("L4/L5", "L5/S1") if kind == "max_compression" else DISC_LEVELS
-            params["levels"] = r.levels(c, "levels", where, default)
+            params["levels"] = r.levels(c, "levels", where, default,
+                                        DISC_LEVELS if kind == "max_idp" else LEVELS)
         if "tolerance_m" in allowed:
             params["tolerance_m"] = r.number(c, "tolerance_m", where, positive=True,
                                              default=REACH_TOLERANCE_M)
@@ -913,14 +947,17 @@ def _method(r: _Reader, t: Mapping, variables) -> Method:
         kind=kind,
         seed=r.number(t, "seed", w, default=d.seed, integer=True, minimum=0),
         algorithm=r.choice(t, "algorithm", w, ALGORITHMS, d.algorithm),
-        prescan=r.number(t, "prescan", w, default=d.prescan, integer=True, minimum=3),
+        prescan=r.number(t, "prescan", w, default=d.prescan, integer=True, minimum=3,
+                         maximum=MAX_PRESCAN),
         xatol=r.number(t, "xatol", w, default=d.xatol, positive=True, maximum=0.5),
         maxiter=r.number(t, "maxiter", w, default=d.maxiter, integer=True, minimum=1),
         popsize=r.number(t, "popsize", w, default=d.popsize, integer=True, minimum=2),
         polish=r.boolean(t, "polish", w, d.polish),
         sampling=r.choice(t, "sampling", w, SAMPLINGS, d.sampling),
-        points=r.number(t, "points", w, default=d.points, integer=True, minimum=2),
-        samples=r.number(t, "samples", w, default=d.samples, integer=True, minimum=2),
+        points=r.number(t, "points", w, default=d.points, integer=True, minimum=2,
+                        maximum=MAX_GRID),
+        samples=r.number(t, "samples", w, default=d.samples, integer=True, minimum=2,
+                         maximum=MAX_GRID),
         chunk_size=r.number(t, "chunk_size", w, default=d.chunk_size, integer=True,
                             minimum=1))
     continuous = [v for v in variables if v.kind == "continuous"]
@@ -944,9 +981,9 @@ def _method(r: _Reader, t: Mapping, variables) -> Method:
     for v in variables:
         if v.kind == "categorical" or (kind == "optimize" and v.kind == "integer"
                                        and not continuous):
-            size *= len(v.grid())
+            size *= v.grid_size()
         elif kind == "sweep" and m.sampling == "grid":
-            size *= len(v.grid(m.points))
+            size *= v.grid_size(m.points)
     if kind == "sweep" and m.sampling == "lhs":
         size *= m.samples
     if size > MAX_GRID:
@@ -973,7 +1010,8 @@ def _reduced(r: _Reader, t: Mapping, population) -> None:
     for key in ("points", "samples", "maxiter", "popsize", "prescan"):
         if key in t:
             r.number(t, key, "reduced", integer=True,
-                     minimum=3 if key == "prescan" else 2 if key != "maxiter" else 1)
+                     minimum=3 if key == "prescan" else 2 if key != "maxiter" else 1,
+                     maximum=_REDUCED_MAXIMA[key])
     if "xatol" in t:
         r.number(t, "xatol", "reduced", positive=True, maximum=0.5)
     r.boolean(t, "polish", "reduced", False)

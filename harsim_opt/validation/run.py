@@ -141,6 +141,9 @@ def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "ha
         rows.append(row)
         if case == 2:
             case2 = table3_comparison(ev)
+    if not rows:
+        raise InputError("validation folder", str(folder),
+                         "holds no case of Table 2 ([validation] case = 1 ... 10)")
     cases = pd.DataFrame(rows).sort_values("case").reset_index(drop=True)
     calibration = _calibrate(cases)
     out = {name: metrics(cases[f"pred_{name}_MPa"], cases.measured_MPa) for name in MODELS}
