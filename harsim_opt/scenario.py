@@ -222,11 +222,12 @@ def scenario_from_dict(data: dict, r: _Reader | None = None) -> Scenario:
     }
     task = workplace = None
     if "task" in data or "workplace" in data:
-        from .task_file import task_from_dict, workplace_from_dict
+        from .task_file import check_references, task_from_dict, workplace_from_dict
 
         try:
             workplace = workplace_from_dict(r.table(data, "workplace"))
             task = task_from_dict(r.table(data, "task", required=True))
+            check_references(task, workplace)
         except InputError as exc:
             if exc.source:
                 raise

@@ -109,6 +109,35 @@ def workplace_from_dict(data: dict | None):
     return Workplace(items)
 
 
+def check_references(task, workplace) -> None:
+    """The task's landmarks, body parts and workplace references exist: checked when the
+    file is read (with its field), not first when a posture is predicted."""
+    from .posture.bodyparts import part_names
+
+    parts = part_names()
+    for i, t in enumerate(task.targets):
+        if t.landmark not in parts:
+            raise InputError(f"task.targets[{i}].landmark", t.landmark,
+                             f"must be a landmark: {', '.join(sorted(parts))}")
+        if isinstance(t.position, str):
+            _reference(workplace.point, t.position, f"task.targets[{i}].position")
+    for i, r in enumerate(task.rests):
+        if r.part not in parts:
+            raise InputError(f"task.rests[{i}].part", r.part,
+                             f"must be a body part: {', '.join(sorted(parts))}")
+        _reference(workplace.surface, r.surface, f"task.rests[{i}].surface")
+    if task.hold is not None:
+        _reference(workplace.__getitem__, task.hold.item, "task.hold.item")
+
+
+def _reference(look_up, value, field: str) -> None:
+    """``look_up(value)``, its error renamed to ``field``."""
+    try:
+        look_up(value)
+    except InputError as exc:
+        raise InputError(field, value, exc.allowed) from None
+
+
 def task_from_dict(data: dict):
     """A :class:`~harsim_opt.posture.Task` from a ``[task]`` table."""
     from .posture import FootPlacement, HandTarget, Hold, Rest, Task

@@ -97,10 +97,10 @@ def test_evaluate_text(capsys):
      "[task]\nstance = 'standing'\n", ["posture", "not both"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'standing'\n"
      "[[task.rests]]\npart = 'nose'\nsurface = 'floor.top'\n",
-     ["[task] body part", "'nose'", "line 8"]),
+     ["task.rests[0].part", "'nose'", "must be a body part", "line 8"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'standing'\n"
      "[[task.rests]]\npart = 'grip_l'\nsurface = 'table.top'\n",
-     ["[task] workplace item", "'table'", "line 9"]),
+     ["task.rests[0].surface", "'table.top'", "must be one of", "line 9"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.table]\n"
      "kind = 'table'\nheight = 'high'\n[task]\nstance = 'standing'\n",
      ["workplace.table.height", "'high'", "must be a number", "line 7"]),

@@ -11,6 +11,7 @@ adult of about 1.75 m, not from a publication); back depths scale with stature.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -129,6 +130,18 @@ def _chest(skeleton: Skeleton) -> BodyPoint:
     frame = p.frames[0, segment_index(vertebra)]
     local = frame[:3, :3].T @ (front - frame[:3, 3])
     return BodyPoint(CHEST, vertebra, local, 0.0)
+
+
+@functools.cache
+def part_names() -> frozenset[str]:
+    """Every body part name (landmarks, limb, back and chest points, groups): the same
+    for every subject."""
+    from ..anthropometry import Subject
+    from ..body import build_skeleton
+
+    landmarks = build_skeleton(Subject("male", 1.75, 75.0)).landmarks
+    return frozenset(set(landmarks) | set(BACK_PARTS) | {CHEST} | set(PART_GROUPS)
+                     | {f"{k}_{s}" for k in LIMB_PARTS for s in SIDES})
 
 
 def expand_part(part: str) -> tuple[str, ...]:
