@@ -95,19 +95,20 @@ def _cmd_evaluate(args) -> int:
 
     skeleton = build_skeleton(scenario.subject)
     ev, q = evaluate_scenario(scenario, skeleton)
-    if args.report:
-        from .report import write_atomic
-        from .report.evaluation import evaluation_page
-
-        write_atomic(args.report, evaluation_page(ev, skeleton, q,
-                                                  title=scenario.title or str(args.scenario),
-                                                  subject=scenario.subject.label))
-    if args.json:
+    if args.json:  # printed first: a report that cannot be written loses nothing computed
         print(json.dumps({"scenario": str(args.scenario), "title": scenario.title,
                           "subject": scenario.subject.label, **ev.to_dict()}, indent=2))
     else:
         print(format_evaluation(ev, title=scenario.title or str(args.scenario),
                                 subject=scenario.subject.label))
+    if args.report:
+        from .report import write_atomic
+        from .report.evaluation import evaluation_page
+
+        sys.stdout.flush()
+        write_atomic(args.report, evaluation_page(ev, skeleton, q,
+                                                  title=scenario.title or str(args.scenario),
+                                                  subject=scenario.subject.label))
     return 0
 
 
@@ -148,9 +149,10 @@ def _cmd_validate(args) -> int:
     from .validation.run import run_validation
 
     result = run_validation(args.cases)
-    if args.report:
-        write_validation_report(result, args.report)
     print(json.dumps(result.to_dict(), indent=2) if args.json else format_validation(result))
+    if args.report:  # after the table: a report that cannot be written loses nothing
+        sys.stdout.flush()
+        write_validation_report(result, args.report)
     return 0
 
 

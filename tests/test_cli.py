@@ -164,8 +164,14 @@ def test_report_into_an_unwritable_place_exits_2(capsys, tmp_path):
     scenario = ROOT / "studies" / "scenarios" / "wilke_case2_crate_60cm.toml"
     blocker = tmp_path / "file"
     blocker.write_text("")
-    code, _, err = run(capsys, "evaluate", str(scenario), "--report", str(blocker / "x.html"))
+    code, out, err = run(capsys, "evaluate", str(scenario), "--report", str(blocker / "x.html"))
     assert code == 2 and "error" in err and "Traceback" not in err
+    assert "peak IDP" in out  # what was computed is printed before the report fails
+    assert str(blocker / "x.html") in err  # the file asked for, not a temporary one
+    folder = tmp_path / "page.html"
+    folder.mkdir()
+    code, _, err = run(capsys, "evaluate", str(scenario), "--report", str(folder))
+    assert code == 2 and f"{folder}: is a folder" in err
 
 
 def test_evaluate_missing_file(capsys, tmp_path):

@@ -7,6 +7,7 @@ flushed to disk, then :func:`os.replace` puts it in place in one step.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
 from collections.abc import Iterator
@@ -21,8 +22,13 @@ def atomic_target(path: str | Path) -> Iterator[Path]:
     if missing; on an exception the temporary file is removed and ``path`` is untouched.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    if path.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "is a folder, not a file name", str(path))
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:  # name the file asked for, not a temporary one or a parent
+        raise OSError(exc.errno, f"cannot be written ({exc.strerror})", str(path)) from None
     os.close(fd)
     tmp_path = Path(tmp)
     umask = os.umask(0)
