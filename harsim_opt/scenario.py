@@ -134,8 +134,9 @@ class _Reader:
             return np.asarray(default, float)
         v = table[key]
         if (not isinstance(v, list) or len(v) != length
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
-            self.fail(f"{where}.{key}", v, f"must be a list of {length} numbers")
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                           and np.isfinite(x) for x in v)):
+            self.fail(f"{where}.{key}", v, f"must be a list of {length} finite numbers")
         return np.asarray(v, float)
 
     def choice(self, table, key, where, options, default):

@@ -136,6 +136,9 @@ def test_evaluate_text(capsys):
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.table]\n"
      "kind = 'table'\nheight = true\n[task]\nstance = 'standing'\n",
      ["workplace.table.height", "not true or false", "line 7"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[posture]\n"
+     "spine_deg = { lumbar = [nan, 0, 0] }\n",
+     ["posture.spine_deg.lumbar", "finite numbers", "line 6"]),
     ("validation = 3\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
      ["validation = 3", "must be a table", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.chair]\n"
