@@ -182,8 +182,16 @@ _study_command("new", "guided study: asks what to study, writes a study file and
                "configure_new", "cmd_new")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (the option, what is wrong, where to look) and
+    status 2, like every other bad input."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="harsim-opt",
         description="Whole-body postural loading (HARSIM rebuilt): spine forces and "
                     "intradiscal pressure, posture prediction and workplace optimisation.")

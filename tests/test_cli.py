@@ -211,3 +211,13 @@ def test_closed_output_pipe_stops_without_a_traceback():
     err = proc.stderr.read().decode()
     assert proc.wait() == 141, err
     assert "Traceback" not in err and "BrokenPipeError" not in err
+
+
+@pytest.mark.parametrize("argv", [["subject"], ["bench", "foo"], ["run", "--workers", "many",
+                                                                   "x.toml"], []])
+def test_bad_options_give_one_line_and_status_2(capsys, argv):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and len(err.strip().splitlines()) == 1
+    assert "error:" in err and "--help" in err
