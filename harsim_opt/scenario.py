@@ -73,6 +73,11 @@ _SUPPORT = {"segment", "kind", "point", "point_m", "direction", "directions", "m
             "stiffness_N_per_m", "gap_m", "label", "friction", "push", "max_force_N"}
 _OPTIONS = {"pressure_model", "dynamic", "strict", "feet_on_floor", "modulus_Pa"}
 BASES = ("standing", "sitting", "sitting_erect")
+#: Sanity bounds of loads and points in a scenario file (larger values are typing errors
+#: that would overflow the model rather than loads a person meets): N, N·m, m.
+MAX_FORCE_N = 1.0e5
+MAX_MOMENT_NM = 1.0e4
+MAX_POINT_M = 10.0
 
 
 @dataclass(frozen=True)
@@ -127,7 +132,7 @@ class _Reader:
             self.fail(f"{where}.{key}", v, "must be > 0")
         return float(v)
 
-    def vector(self, table, key, where, *, length=3, default=None):
+    def vector(self, table, key, where, *, length=3, default=None, limit=None):
         if key not in table:
             if default is None:
                 self.fail(f"{where}.{key}", None, "is required")
@@ -137,6 +142,8 @@ class _Reader:
                 or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
                            and np.isfinite(x) for x in v)):
             self.fail(f"{where}.{key}", v, f"must be a list of {length} finite numbers")
+        if limit is not None and max(abs(float(x)) for x in v) > limit:
+            self.fail(f"{where}.{key}", v, f"must lie within +-{limit:g} (a sanity bound)")
         return np.asarray(v, float)
 
     def choice(self, table, key, where, options, default):
@@ -320,7 +327,7 @@ def _point(r: _Reader, t: dict, where: str):
         if isinstance(segment, str) and segment in SEGMENTS and owner != segment:
             r.fail(f"{where}.point", name, f"is a landmark of {owner}, not of {segment}")
         return name
-    return r.vector(t, "point_m", where, default=[0.0, 0.0, 0.0])
+    return r.vector(t, "point_m", where, default=[0.0, 0.0, 0.0], limit=MAX_POINT_M)
 
 
 @functools.cache
@@ -350,13 +357,17 @@ def _wrap(r: _Reader, t: dict, where: str, make):
 
 def _load(r: _Reader, t: dict, where: str) -> PointLoad:
     r.keys(t, _LOAD, where)
-    force = r.vector(t, "force_N", where, default=[0.0, 0.0, 0.0])
+    force = r.vector(t, "force_N", where, default=[0.0, 0.0, 0.0], limit=MAX_FORCE_N)
     if "mass_kg" in t:
-        force = force + np.array([0.0, 0.0, -GRAVITY * r.number(t, "mass_kg", where,
-                                                                positive=True)])
+        mass = r.number(t, "mass_kg", where, positive=True)
+        if mass * GRAVITY > MAX_FORCE_N:
+            r.fail(f"{where}.mass_kg", mass, f"must be at most {MAX_FORCE_N / GRAVITY:.0f} kg "
+                                             "(a sanity bound)")
+        force = force + np.array([0.0, 0.0, -GRAVITY * mass])
     return _wrap(r, t, where, lambda: PointLoad(
         t.get("segment"), force, _point(r, t, where),
-        r.vector(t, "moment_Nm", where, default=[0.0, 0.0, 0.0]), str(t.get("label", ""))))
+        r.vector(t, "moment_Nm", where, default=[0.0, 0.0, 0.0], limit=MAX_MOMENT_NM),
+        str(t.get("label", ""))))
 
 
 def _support(r: _Reader, t: dict, where: str) -> Support:
