@@ -141,6 +141,9 @@ def test_evaluate_text(capsys):
      ["posture.spine_deg.lumbar", "finite numbers", "line 6"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[load]]\nsegment = 'hand_l'\n"
      "force_N = [0, 0, -1e300]\n", ["load[0].force_N", "sanity bound", "line 7"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.crate]\n"
+     "kind = 'crate'\n[task]\nstance = 'standing'\nhold = { item = 'crate', hands = 'lr' }\n",
+     ["task.hold.hands = 'lr'", "list of hands"]),
     ("validation = 3\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
      ["validation = 3", "must be a table", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.chair]\n"

@@ -189,9 +189,12 @@ class Hold:
     targets: bool = True
 
     def __post_init__(self):
-        hands = tuple(self.hands)
+        if not isinstance(self.item, str):
+            raise InputError("hold.item", self.item, "must be the name of a workplace item")
+        hands = () if isinstance(self.hands, str) else tuple(self.hands)
         if not hands or any(h not in SIDES for h in hands) or len(set(hands)) != len(hands):
-            raise InputError("hold.hands", self.hands, "must be a non-empty subset of ('l', 'r')")
+            raise InputError("hold.hands", self.hands,
+                             "must be a list of hands from ['l', 'r'], e.g. ['l', 'r']")
         object.__setattr__(self, "hands", hands)
 
 
