@@ -128,6 +128,8 @@ def check_references(task, workplace) -> None:
         _reference(workplace.surface, r.surface, f"task.rests[{i}].surface")
     if task.hold is not None:
         _reference(workplace.__getitem__, task.hold.item, "task.hold.item")
+    if task.seat is not None:
+        _reference(workplace.__getitem__, task.seat, "task.seat")
 
 
 def _reference(look_up, value, field: str) -> None:

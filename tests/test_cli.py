@@ -144,6 +144,8 @@ def test_evaluate_text(capsys):
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.crate]\n"
      "kind = 'crate'\n[task]\nstance = 'standing'\nhold = { item = 'crate', hands = 'lr' }\n",
      ["task.hold.hands = 'lr'", "list of hands"]),
+    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'sitting'\n"
+     "seat = 'chair'\n", ["task.seat = 'chair'", "must be one of", "line 7"]),
     ("validation = 3\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
      ["validation = 3", "must be a table", "line 1"]),
     ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.chair]\n"
