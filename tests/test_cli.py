@@ -71,84 +71,88 @@ def test_evaluate_text(capsys):
     assert code == 0 and "L4/L5" in out and "IDP" in out and "peak IDP" in out
 
 
+#: The subject every bad-scenario case starts with (lines 1-4 of its file).
+SUBJECT = "[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n"
+
+
 @pytest.mark.parametrize("text,needles", [
     ("[subject]\nsex = 'male'\nstature_m = 'tall'\nmass_kg = 70\n",
      ["subject.stature_m", "'tall'", "line 3", "number"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\nshoe_size = 44\n",
+    (SUBJECT + "shoe_size = 44\n",
      ["subject.shoe_size", "unknown key", "line 5"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[load]]\nsegment = 'wing'\n"
+    (SUBJECT + "[[load]]\nsegment = 'wing'\n"
      "force_N = [0, 0, -10]\n", ["load[0].segment", "'wing'", "line 6"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[posture]\n"
+    (SUBJECT + "[posture]\n"
      "joints_deg = { knee_bend = 10 }\n", ["posture.joints_deg.knee_bend"]),
     ("[subject\nsex = 'male'\n", ["TOML", "line 1"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[options]\n"
+    (SUBJECT + "[options]\n"
      "pressure_model = 'guess'\n", ["options.pressure_model", "harsim"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[load]]\nsegment = 'hand_l'\n"
+    (SUBJECT + "[[load]]\nsegment = 'hand_l'\n"
      "point = 'grip_r'\n", ["load[0].point", "'grip_r'", "landmark of hand_r", "line 7"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
+    (SUBJECT + "[[support]]\n"
      "segment = 'hand_l'\nkind = 'rigid'\ndirection = [0, 0, 0]\n",
      ["support[0].direction", "zero", "line 8"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
+    (SUBJECT + "[[support]]\n"
      "segment = 'hand_l'\nkind = 'rigid'\ndirection = [0, 0, 1]\nstiffness_N_per_m = 1e3\n",
      ["support[0].stiffness_N_per_m", "rigid support has no stiffness", "line 9"]),
     ("title = 5\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
      ["title = 5", "line 1"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[posture]\nbase = 'standing'\n"
+    (SUBJECT + "[posture]\nbase = 'standing'\n"
      "[task]\nstance = 'standing'\n", ["posture", "not both"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'standing'\n"
+    (SUBJECT + "[task]\nstance = 'standing'\n"
      "[[task.rests]]\npart = 'nose'\nsurface = 'floor.top'\n",
      ["task.rests[0].part", "'nose'", "must be a body part", "line 8"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'standing'\n"
+    (SUBJECT + "[task]\nstance = 'standing'\n"
      "[[task.rests]]\npart = 'grip_l'\nsurface = 'table.top'\n",
      ["task.rests[0].surface", "'table.top'", "must be one of", "line 9"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.table]\n"
+    (SUBJECT + "[workplace.table]\n"
      "kind = 'table'\nheight = 'high'\n[task]\nstance = 'standing'\n",
      ["workplace.table.height", "'high'", "must be a number", "line 7"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
+    (SUBJECT + "[[support]]\n"
      "segment = 'hand_l'\nkind = 'contact'\ndirection = [0, 0, 1]\npush = 'yes'\n",
      ["support[0].push", "'yes'", "true or false", "line 9"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
+    (SUBJECT + "[[support]]\n"
      "segment = 'hand_l'\nkind = 'rigid'\ndirection = [0, 0, 1]\npush = true\n",
      ["support[0].push", "only a contact can be a push"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
+    (SUBJECT + "[[support]]\n"
      "segment = 'hand_l'\nkind = 'contact'\ndirection = [0, 0, 1]\nmax_force_N = 100\n",
      ["support[0].max_force", "only a push has a maximum force"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.table]\n"
+    (SUBJECT + "[workplace.table]\n"
      "kind = 'table'\nheight = 0.8\n[task]\nstance = 'standing'\n[[task.rests]]\n"
      "part = 'grip_r'\nsurface = 'table.top'\npush = 1\n",
      ["task.rests[0].push = 1", "must be true or false", "line 13"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[support]]\n"
+    (SUBJECT + "[[support]]\n"
      "segment = 'hand_l'\nkind = 'rigid'\ndirection = [0, 0, 1]\nmoments = 5\n",
      ["support[0].moments = 5", "list of 3-vectors", "line 9"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\nstature_percentile = 5\n",
+    (SUBJECT + "stature_percentile = 5\n",
      ["subject.stature_percentile", "not both", "line 5"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'standing'\n"
+    (SUBJECT + "[task]\nstance = 'standing'\n"
      "strategy = 5\n", ["strategy = 5", "preset name"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'standing'\n"
+    (SUBJECT + "[task]\nstance = 'standing'\n"
      "[[task.targets]]\nlandmark = 5\nposition = [0.3, 0, 1]\n",
      ["task.targets[0].landmark = 5", "landmark name", "line 8"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.crate]\n"
+    (SUBJECT + "[workplace.crate]\n"
      "kind = 'crate'\nhandles = 5\n[task]\nstance = 'standing'\n",
      ["workplace.crate.handles = 5", "l = [x, y, z]", "line 7"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.table]\n"
+    (SUBJECT + "[workplace.table]\n"
      "kind = 'table'\nheight_deg = 50\n[task]\nstance = 'standing'\n",
      ["workplace.table.height_deg = 50", "only an angle", "line 7"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.table]\n"
+    (SUBJECT + "[workplace.table]\n"
      "kind = 'table'\nheight = true\n[task]\nstance = 'standing'\n",
      ["workplace.table.height", "not true or false", "line 7"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[posture]\n"
+    (SUBJECT + "[posture]\n"
      "spine_deg = { lumbar = [nan, 0, 0] }\n",
      ["posture.spine_deg.lumbar", "finite numbers", "line 6"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[[load]]\nsegment = 'hand_l'\n"
+    (SUBJECT + "[[load]]\nsegment = 'hand_l'\n"
      "force_N = [0, 0, -1e300]\n", ["load[0].force_N", "sanity bound", "line 7"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.crate]\n"
+    (SUBJECT + "[workplace.crate]\n"
      "kind = 'crate'\n[task]\nstance = 'standing'\nhold = { item = 'crate', hands = 'lr' }\n",
      ["task.hold.hands = 'lr'", "list of hands"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[task]\nstance = 'sitting'\n"
+    (SUBJECT + "[task]\nstance = 'sitting'\n"
      "seat = 'chair'\n", ["task.seat = 'chair'", "must be one of", "line 7"]),
     ("validation = 3\n[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n",
      ["validation = 3", "must be a table", "line 1"]),
-    ("[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n[workplace.chair]\n"
+    (SUBJECT + "[workplace.chair]\n"
      "kind = 'seat'\nbackrest_angle_deg = 'x'\n[task]\nstance = 'sitting'\n",
      ["backrest_angle_deg", "'x'", "number of degrees", "line 7"]),
 ])
