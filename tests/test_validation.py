@@ -44,7 +44,9 @@ def test_all_cases_run_with_metrics(result, capsys):
 def test_metrics_and_fit_on_known_data():
     r = np.corrcoef([1, 2, 3], [1, 2, 4])[0, 1]
     assert metrics([1, 2, 3], [1, 2, 4]) == pytest.approx(
-        {"mae_MPa": 1 / 3, "rmse_MPa": np.sqrt(1 / 3), "r": r})
+        {"mae_MPa": 1 / 3, "rmse_MPa": np.sqrt(1 / 3), "r": r, "rho": 1.0})
+    # one swapped pair of four: rho = 1 - 6 sum(d²) / (n (n² - 1)) = 1 - 12/60
+    assert metrics([1, 2, 3, 4], [2, 1, 3, 4])["rho"] == pytest.approx(0.8)
     N, M = np.array([300.0, 500, 200, 400]), np.array([5.0, 100, 60, 20])
     k, d, area = 1.4, 0.06, 1.8e-3
     y = k * (N + M / d) / area / 1e6

@@ -24,12 +24,14 @@ def format_validation(result) -> str:
         lines += ["", "* warnings (the prediction or the loads to read with care):"]
         lines += [f"  case {r.case}: {r.warnings}" for r in warned]
     w = max(16, *(len(name) + 2 for name in result.metrics))
-    lines += ["", f"{'model':<{w}}{'MAE':>8}{'RMSE':>8}{'r':>8}   (MPa, against measured)"]
+    lines += ["", f"{'model':<{w}}{'MAE':>8}{'RMSE':>8}{'r':>8}{'rho':>8}   (MPa, against measured;"
+              " rho: Spearman's rank correlation)"]
     for name, v in result.metrics.items():
-        lines.append(f"{name:<{w}}{v['mae_MPa']:8.3f}{v['rmse_MPa']:8.3f}{v['r']:8.3f}")
+        lines.append(f"{name:<{w}}{v['mae_MPa']:8.3f}{v['rmse_MPa']:8.3f}{v['r']:8.3f}"
+                     f"{v['rho']:8.3f}")
         if "loo_mae_MPa" in v:
             lines.append(f"{'  leave-one-out':<{w}}{v['loo_mae_MPa']:8.3f}"
-                         f"{v['loo_rmse_MPa']:8.3f}{v['loo_r']:8.3f}")
+                         f"{v['loo_rmse_MPa']:8.3f}{v['loo_r']:8.3f}{v['loo_rho']:8.3f}")
     lines += ["", _calibration_text(result.calibration)]
     if result.table3 is not None:
         t = result.table3
@@ -117,7 +119,8 @@ def validation_page(result) -> str:
             items.append(fig)
     v = result.metrics[m]
     summary = [f"Ten in-vivo activities at L4/L5, {m} model: MAE {v['mae_MPa']:.3f} MPa, "
-               f"RMSE {v['rmse_MPa']:.3f} MPa, r {v['r']:.3f}. HARSIM's own: MAE "
+               f"RMSE {v['rmse_MPa']:.3f} MPa, r {v['r']:.3f}, rank correlation {v['rho']:.3f}. "
+               f"HARSIM's own: MAE "
                f"{result.metrics['harsim_paper']['mae_MPa']:.3f} MPa."]
     refs = ["Wilke H, Neef P, Hinz B, Seidel H, Claes L (2001) Intradiscal pressure together "
             "with anthropometric data - a data set for the validation of models. Clin Biomech "

@@ -5,7 +5,7 @@ Cases are scenario files in a folder (default ``studies/validation``), each with
 et al. 2001, L4/L5), or ``kind = "thoracic"`` for the sitting 20 kg case (Polga et al.
 2004, and the paper's Table 4). Every case is evaluated with the same global model; the
 predicted L4/L5 pressure is compared with the measured and HARSIM's values, for each
-pressure model, with MAE, RMSE and Pearson r. The main figures are those of the
+pressure model, with MAE, RMSE, Pearson r and Spearman's rank correlation. The main figures are those of the
 paper-faithful ``harsim`` model (nothing fitted to these data). The ``calibrated`` model,
 IDP = k (N + |M|/d) / A with the volunteer's disc area, has its two global constants k
 and d fitted to the ten cases: its leave-one-out error is reported beside the in-sample
@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.stats import spearmanr
 
 from ..body import build_skeleton
 from ..errors import InputError
@@ -40,7 +41,7 @@ class ValidationResult:
     ``cases``: one row per Table 2 case (``case, activity, file``, the predicted L4/L5 IDP
     for every model ``<model>_MPa``, ``measured_MPa``, ``harsim_MPa``, L4/L5
     ``compression_N`` and ``bending_Nm``, ``warnings``); ``metrics``: per model ``mae_MPa``,
-    ``rmse_MPa``, ``r`` (and the leave-one-out figures of the calibrated model);
+    ``rmse_MPa``, ``r``, ``rho`` (and the leave-one-out figures of the calibrated model);
     ``table3``: case 2 level by level; ``thoracic``: the sitting 20 kg case; ``views``:
     per case file ``(title, skeleton, evaluation)``, for the report's posture figures.
     """
@@ -80,11 +81,13 @@ class ValidationResult:
 
 
 def metrics(predicted, measured) -> dict:
-    """MAE, RMSE (MPa) and Pearson r of predictions against measurements."""
+    """MAE, RMSE (MPa), Pearson r and Spearman's rank correlation ``rho`` of predictions
+    against measurements. ``rho`` says how well the activities are put in order, which
+    is what a study comparing designs relies on (ties take their mean rank)."""
     p, m = np.asarray(predicted, float), np.asarray(measured, float)
     err = p - m
     return {"mae_MPa": float(np.mean(np.abs(err))), "rmse_MPa": float(np.sqrt(np.mean(err**2))),
-            "r": float(np.corrcoef(p, m)[0, 1])}
+            "r": float(np.corrcoef(p, m)[0, 1]), "rho": float(spearmanr(p, m).statistic)}
 
 
 def fit_calibrated(compression, bending, measured, area: float) -> tuple[float, float]:
