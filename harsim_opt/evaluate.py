@@ -79,7 +79,8 @@ from .names import (
     VERTEBRAE,
 )
 from .posture.polygon import convex_hull, polygon_edges
-from .pressure import disc_areas, intradiscal_pressure
+from .pressure import PressureModel, disc_areas, intradiscal_pressure
+from .pressure import pressure_model as pressure_model_named
 
 #: Wrench components reported per joint (local frame, see the module docstring).
 COMPONENTS = ("axial_N", "shear_y_N", "shear_z_N", "torsion_Nm", "moment_y_Nm", "moment_z_Nm")
@@ -159,6 +160,16 @@ class Evaluation:
     def n(self) -> int:
         return self.q.shape[0]
 
+    @property
+    def flexion(self) -> np.ndarray:
+        """``(n, 25)`` sagittal bending moment at the spinal levels, N·m, + flexion."""
+        return self.loads[:, :len(LEVELS), 4]
+
+    @property
+    def lateral(self) -> np.ndarray:
+        """``(n, 25)`` lateral bending moment at the spinal levels, N·m, + to the left."""
+        return self.loads[:, :len(LEVELS), 5]
+
     def peak_idp(self, levels: Sequence[str] = DISC_LEVELS) -> tuple[np.ndarray, np.ndarray]:
         """Largest IDP (Pa) over ``levels`` and the level where it occurs, each ``(n,)``."""
         idx = np.array([LEVELS.index(lv) for lv in levels])
@@ -218,6 +229,7 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     warnings into errors; ``dynamic`` multiplies every load, reaction and pressure by 1.2.
     """
     sk = subject if isinstance(subject, Skeleton) else build_skeleton(subject)
+    model = pressure_model_named(pressure_model)
     p = pose(sk, q)
     warnings = list(check_rom(sk, p.q, strict=strict))
     supports = tuple(supports)
@@ -236,7 +248,7 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     nodes, axes = spine_geometry(p)
     applied = gravity(sk, p) + external(sk, p, tuple(loads))
     push_results, unbalanced = _pushes(sk, p, applied, pushes, base, feet_on_floor, nodes,
-                                       axes)
+                                       axes, model)
     applied = applied + _as_wrenches(push_results, p.n)  # a push acts like a load
     spine, relax, upper_results, sacrum, notes = _solve_spine(sk, p, nodes, axes, applied,
                                                               upper, modulus)
@@ -251,8 +263,9 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     compression = joint_loads[:, :len(LEVELS), 0]
     bending = np.linalg.norm(joint_loads[:, :len(LEVELS), 4:6], axis=-1)
     areas = disc_areas(vertebra_sections(sk.subject).A)
-    idp = intradiscal_pressure(compression, bending, model=pressure_model, areas=areas,
-                               dynamic=dynamic)
+    idp = intradiscal_pressure(compression, joint_loads[:, :len(LEVELS), 4],
+                               joint_loads[:, :len(LEVELS), 5], model=model.name,
+                               areas=areas, dynamic=dynamic)
     warnings += _balance_warnings(sk, p, lower_results)
     warnings += _slip_warnings(upper + lower, list(upper_results) + lower_results)
     warnings += [PostureWarning("no push lets the floor and the seat hold the rest of the "
@@ -323,9 +336,11 @@ def _solve_spine(sk, p, nodes, axes, applied: Wrenches, supports, modulus):
     return relax.solution, relax, tuple(results), -clamp, notes
 
 
-def _pushes(sk, p, applied: Wrenches, pushes, base, feet_on_floor: bool, nodes, axes):
+def _pushes(sk, p, applied: Wrenches, pushes, base, feet_on_floor: bool, nodes, axes,
+            model: PressureModel):
     """Results of the pushes (:mod:`harsim_opt.loads.push`) on the base of the user's
-    pelvis and leg supports and the feet, and where they could not respect that base."""
+    pelvis and leg supports and the feet, and where they could not respect that base; the
+    pushes relieve the disc compression of the pressure ``model``'s muscle."""
     if not pushes:
         return [], np.zeros(p.n, bool)
     points = support_points(sk, p, pushes)
@@ -333,7 +348,8 @@ def _pushes(sk, p, applied: Wrenches, pushes, base, feet_on_floor: bool, nodes, 
     sol = push_forces(sk, p, applied, pushes, points, nodes, axes,
                       feet=SIDES if feet_on_floor else (), contacts=contacts,
                       contact_points=support_points(sk, p, contacts),
-                      free_base=len(contacts) < len(base))
+                      free_base=len(contacts) < len(base), arm=model.arm,
+                      flexor_arm=model.flexor_arm)
     results = [SupportResult(s.label or f"push on {s.segment}", s.segment, "push",
                              points[:, i], sol.force[:, i], np.zeros_like(sol.force[:, i]),
                              np.linalg.norm(sol.force[:, i], axis=-1) > 0.0)

@@ -33,7 +33,7 @@ Layout (units are in the key names; angles in degrees, lengths in m, forces in N
     push = false        # true: pressed as hard as relieves the back most (a contact)
     max_force_N = 150   # a push's largest normal force (optional)
     [options]
-    pressure_model = "harsim"  # harsim | physiological
+    pressure_model = "harsim"  # harsim | sided | physiological
     dynamic = false     # x 1.2 for rapid movements
     strict = false      # range-of-motion violations are errors
     feet_on_floor = true

@@ -4,14 +4,26 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
-from harsim_opt.pressure import HARSIM_AREA, HARSIM_MOMENT_ARM, intradiscal_pressure
+from harsim_opt.errors import InputError
+from harsim_opt.pressure import (
+    FLEXOR_MOMENT_ARM,
+    HARSIM_AREA,
+    HARSIM_MOMENT_ARM,
+    disc_compression,
+    intradiscal_pressure,
+    muscle_force,
+)
 from harsim_opt.validation.paper import table3
 
 
 def test_harsim_model_reproduces_table3_within_0_02_mpa():
-    t = table3()
-    idp = intradiscal_pressure(t.axial_force_N.to_numpy(), t.bending_moment_Nm.to_numpy()) / 1e6
+    t = table3()  # every level bends forward (the crate in front): the printed signs
+    # follow the paper's frames
+    idp = intradiscal_pressure(t.axial_force_N.to_numpy(),
+                               np.abs(t.bending_moment_Nm.to_numpy())) / 1e6
     err = np.abs(idp - t.intradiscal_pressure_MPa.to_numpy())
     assert t.level[0] == "L5/S1" and err[0] > 0.5  # the row that does not follow it
     assert np.all(err[1:] < 0.02), err[1:].max()
@@ -41,3 +53,39 @@ def test_physiological_model_uses_level_areas():
                                areas=areas)
     assert idp[1] > idp[0]
     assert idp[0] == pytest.approx(1.5 * 500 / 17e-4)
+
+
+def test_extension_moments_meet_the_flexor_arm_in_sided_models_only():
+    """harsim is the paper's N + |M|/d on both sides; sided and physiological balance an
+    extension moment by the abdominal wall at 8.5 cm; lateral moments combine with the
+    sagittal pull as a resultant, so a flexion-and-lateral moment is |M|/d everywhere."""
+    N, M = 300.0, 40.0
+    assert intradiscal_pressure(N, -M) == pytest.approx((N + M / HARSIM_MOMENT_ARM)
+                                                        / HARSIM_AREA)
+    assert intradiscal_pressure(N, -M, model="sided") == pytest.approx(
+        (N + M / FLEXOR_MOMENT_ARM) / HARSIM_AREA)
+    for model in ("harsim", "sided"):
+        assert intradiscal_pressure(N, 0.6 * M, 0.8 * M, model=model) == pytest.approx(
+            (N + M / HARSIM_MOMENT_ARM) / HARSIM_AREA)
+        assert intradiscal_pressure(N, M, model=model) == intradiscal_pressure(N, M)
+    physio = intradiscal_pressure(N, -M, model="physiological", areas=17e-4)
+    assert physio == pytest.approx(1.5 * (N + M / FLEXOR_MOMENT_ARM) / 17e-4)
+
+
+@given(st.floats(-2000, 2000), st.floats(-300, 300), st.floats(-300, 300))
+def test_the_muscle_pull_is_continuous_and_grows_with_the_moment(N, My, Mz):
+    """The equivalent muscle's pull is >= 0, equal on either side of M_y = 0 at the
+    limit, and does not fall when either moment grows in magnitude."""
+    f = muscle_force(My, Mz)
+    assert f >= 0.0
+    assert muscle_force(1e-9, Mz) == pytest.approx(muscle_force(-1e-9, Mz), abs=1e-6)
+    assert muscle_force(My * 1.1, Mz) >= f - 1e-9
+    assert muscle_force(My, Mz * 1.1) >= f - 1e-9
+    assert disc_compression(N, My, Mz) == pytest.approx(N + f)
+
+
+def test_a_per_level_model_without_areas_is_an_input_error():
+    with pytest.raises(InputError, match="areas"):
+        intradiscal_pressure(500.0, 10.0, model="physiological")
+    with pytest.raises(InputError, match="pressure_model"):
+        intradiscal_pressure(500.0, 10.0, model="nope")

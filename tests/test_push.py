@@ -18,8 +18,8 @@ from harsim_opt.evaluate import DISC_LEVELS, evaluate
 from harsim_opt.loads.model import PointLoad, Support
 from harsim_opt.loads.push import PushProgram, solve_program
 from harsim_opt.posture import Rest
-from harsim_opt.pressure import HARSIM_MOMENT_ARM
-from harsim_opt.scenario import evaluate_scenario, parse_scenario
+from harsim_opt.pressure import FLEXOR_MOMENT_ARM, MODELS, muscle_force
+from harsim_opt.scenario import evaluate_scenario, load_scenario, parse_scenario
 
 SK = build_skeleton(Subject("male", 1.68, 70, age_group="40-49"))
 UP = [[0.0, 0.0, 1.0]]
@@ -44,9 +44,11 @@ def bent(n=1, flexion=0.1, seed=None):
 
 def disc_sum(ev) -> np.ndarray:
     """What a push minimises (N): the peak over the disc levels of the disc compression
-    N + |M|/d, plus 0.01 times their sum."""
+    N + F_m (the equivalent muscle's pull), plus 0.01 times their sum."""
     k = len(DISC_LEVELS)
-    c = np.maximum(ev.compression[:, :k] + ev.bending[:, :k] / HARSIM_MOMENT_ARM, 0.0)
+    m = MODELS[ev.pressure_model]
+    c = np.maximum(ev.compression[:, :k] + muscle_force(ev.flexion[:, :k], ev.lateral[:, :k],
+                                                        m.arm, m.flexor_arm), 0.0)
     return c.max(axis=1) + 0.01 * c.sum(axis=1)
 
 
@@ -54,23 +56,29 @@ def balanced(ev, k=0) -> bool:
     return not any("balanced" in str(w) for w in ev.warnings if f"posture {k}:" in str(w))
 
 
-@pytest.mark.parametrize("flexion, seed", [(0.1, None), (0.0, 0), (0.05, 3), (0.12, 7)])
-def test_no_other_force_relieves_more_than_the_push(flexion, seed):
+@pytest.mark.parametrize("flexion, seed, model", [
+    (0.1, None, "harsim"), (0.0, 0, "harsim"), (0.05, 3, "harsim"), (0.12, 7, "harsim"),
+    (-0.08, 2, "sided")])
+def test_no_other_force_relieves_more_than_the_push(flexion, seed, model):
     """Optimality checked through the full evaluator (spine FEM with its arm-load rule,
     lower body): the push's force applied as a plain load reproduces the evaluation, and
     scaled versions of it that keep the body balanced give a larger disc sum. With
-    ``flexion = 0`` the best push sits where the arm-load group would flip."""
+    ``flexion = 0`` the best push sits where the arm-load group would flip; leaning back
+    (``flexion < 0``) with the ``sided`` model, extension moments meet the flexor arm."""
     q = bent(flexion=flexion, seed=seed)
     push = Support("hand_r", "contact", UP, point="grip_r", push=True, label="hand")
-    ev = evaluate(SK, q, supports=[push])
+    ev = evaluate(SK, q, supports=[push], pressure_model=model)
     (res,) = [s for s in ev.supports if s.kind == "push"]
     force = res.force[0]
-    as_load = evaluate(SK, q, [PointLoad("hand_r", force, point="grip_r")])
+    as_load = evaluate(SK, q, [PointLoad("hand_r", force, point="grip_r")],
+                       pressure_model=model)
     np.testing.assert_allclose(as_load.loads, ev.loads, atol=1e-6)
+    assert model == "harsim" or ev.flexion[0, :len(DISC_LEVELS)].min() < -10.0
     best = disc_sum(ev)[0]
     checked = 0
     for scale in (0.0, 0.5, 0.8, 0.9, 0.95, 0.99, 1.01, 1.05, 1.2, 1.5):
-        other = evaluate(SK, q, [PointLoad("hand_r", scale * force, point="grip_r")])
+        other = evaluate(SK, q, [PointLoad("hand_r", scale * force, point="grip_r")],
+                         pressure_model=model)
         if balanced(other):
             checked += 1
             assert disc_sum(other)[0] >= best - 1e-2
@@ -179,11 +187,17 @@ def _cvxpy_reference(prog: PushProgram) -> np.ndarray:
     R, B, F = prog.A_push.shape[1], prog.A_base.shape[1], prog.A_free.shape[1]
     x, lam, f = cp.Variable(R), cp.Variable(B), cp.Variable(F)
     held = cp.hstack([x, lam])
-    moment = cp.hstack([cp.norm(prog.M0[k] + prog.Ma[k] @ x) for k in range(len(prog.N0))])
-    disc = cp.pos(prog.N0 + prog.Na @ x + moment / HARSIM_MOMENT_ARM)
+    d, d_flexor = prog.arm, prog.flexor_arm
+    K = len(prog.N0)
+    g = cp.Variable(K)  # the sagittal pull, max(M_y / d, -M_y / d_flexor) (DCP needs it)
+    flexion = cp.hstack([prog.M0[k, 0] + prog.Ma[k, 0] @ x for k in range(K)])
+    pull = cp.hstack([cp.norm(cp.hstack([g[k], (prog.M0[k, 1] + prog.Ma[k, 1] @ x) / d]))
+                      for k in range(K)])
+    disc = cp.pos(prog.N0 + prog.Na @ x + pull)
     cons = [prog.A_push @ x + prog.A_base @ lam + prog.A_free @ f == prog.b]
     cons += [held[i] >= 0 for i, _ in prog.contacts]
     cons += [cp.norm(held[i + 1:i + 3]) <= mu * held[i] for i, mu in prog.contacts if mu]
+    cons += [g >= flexion / d, g >= -flexion / d_flexor]
     cp.Problem(cp.Minimize(cp.max(disc) + _SUM_WEIGHT * cp.sum(disc)
                            + _EPSILON * cp.sum_squares(x)),
                cons).solve(solver=cp.SCS, eps=1e-9, max_iters=200_000)
@@ -209,10 +223,10 @@ def test_the_clarabel_program_matches_its_cvxpy_reference(seed):
     A_push, A_base = rng.normal(size=(6, R)), rng.normal(size=(6, B))
     A_free = np.eye(6)[:, [0, 1, 5]]
     prog = PushProgram(rng.uniform(0.1, 0.6, K), rng.normal(0, 0.3, (K, R)),
-                       rng.normal(0, 0.01, (K, 3)), rng.normal(0, 0.05, (K, 3, R)),
+                       rng.normal(0, 0.01, (K, 2)), rng.normal(0, 0.05, (K, 2, R)),
                        A_push, A_base, A_free,
                        A_push @ held0[:R] + A_base @ held0[R:] + A_free @ rng.normal(size=3),
-                       contacts)
+                       contacts, flexor_arm=FLEXOR_MOMENT_ARM)
     sol = solve_program(prog)
     np.testing.assert_allclose(sol.x, _cvxpy_reference(prog), atol=1e-4)
 
@@ -247,3 +261,36 @@ def test_the_example_push_relieves_the_peak_more_than_a_passive_hand():
     rest = [s for s in passive.supports if s.label.startswith("grip_l")][0].force[0, 2]
     assert hand > rest + 50.0
     assert pushed.peak_idp()[0][0] < passive.peak_idp()[0][0] - 0.05e6
+
+
+def test_the_programs_level_loads_are_the_evaluators(monkeypatch):
+    """The cone program's compression and sagittal and lateral moments at the chosen push
+    are the evaluator's (sign conventions included), for a hand pushing on a table with
+    a twisted reach (lateral moments) and for body lifting (extension moments)."""
+    import harsim_opt.loads.push as push_module
+
+    seen = []
+
+    def spy(prog):
+        sol = solve_program(prog)
+        seen.append((prog, sol))
+        return sol
+
+    monkeypatch.setattr(push_module, "solve_program", spy)
+    files = ["studies/scenarios/reach_across_table_hand_push.toml",
+             "studies/validation/case10_body_lifting_arm_support.toml"]
+    flexions = []
+    for name in files:
+        seen.clear()
+        ev, _ = evaluate_scenario(load_scenario(Path(__file__).parents[1] / name))
+        prog, sol = min(((p, s) for p, s in seen if s is not None),
+                        key=lambda c: c[1].objective)
+        K = len(prog.N0)
+        np.testing.assert_allclose((prog.N0 + prog.Na @ sol.x) / 1e-3, ev.compression[0, :K],
+                                   atol=1e-6)
+        moments = (prog.M0 + prog.Ma @ sol.x) / 1e-3
+        np.testing.assert_allclose(moments[:, 0], ev.flexion[0, :K], atol=1e-6)
+        np.testing.assert_allclose(moments[:, 1], ev.lateral[0, :K], atol=1e-6)
+        flexions.append((ev.flexion[0, :K], ev.lateral[0, :K]))
+    (_, lateral_reach), (flexion_lift, _) = flexions
+    assert np.abs(lateral_reach).max() > 10.0 and flexion_lift.min() < -10.0

@@ -47,10 +47,14 @@ def test_metrics_and_fit_on_known_data():
         {"mae_MPa": 1 / 3, "rmse_MPa": np.sqrt(1 / 3), "r": r, "rho": 1.0})
     # one swapped pair of four: rho = 1 - 6 sum(d²) / (n (n² - 1)) = 1 - 12/60
     assert metrics([1, 2, 3, 4], [2, 1, 3, 4])["rho"] == pytest.approx(0.8)
-    N, M = np.array([300.0, 500, 200, 400]), np.array([5.0, 100, 60, 20])
+    N, M = np.array([300.0, 500, 200, 400]), np.array([5.0, 100, 60, -20])
+    lateral = np.array([0.0, 10.0, 0.0, 5.0])
     k, d, area = 1.4, 0.06, 1.8e-3
-    y = k * (N + M / d) / area / 1e6
-    assert fit_calibrated(N, M, y, area) == pytest.approx((k, d))
+    y = k * (N + np.hypot(M, lateral) / d) / area / 1e6  # harsim's form: d on both sides
+    assert fit_calibrated(N, M, lateral, y, area) == pytest.approx((k, d), rel=1e-6)
+    flexor = 0.085  # sided: the extension moment at the flexor arm
+    y = k * (N + np.hypot(np.where(M > 0, M / d, -M / flexor), lateral / d)) / area / 1e6
+    assert fit_calibrated(N, M, lateral, y, area, flexor) == pytest.approx((k, d), rel=1e-6)
 
 
 def test_validate_command_json(capsys, tmp_path):
@@ -81,13 +85,16 @@ def test_predictions_keep_the_in_vivo_ordering(result):
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 5's acceptance is not met yet (MAE 0.25 MPa, cases 2, 4, "
-                          "6 and 10 beyond 0.30): see docs/design.md, known limits")
-def test_acceptance_mae_and_every_case_within_030(result):
+                   reason="issue 5's acceptance is not met yet (harsim: MAE 0.26 MPa, cases "
+                          "2, 4, 6 and 10 beyond 0.30; sided: MAE 0.21, cases 2, 4 and 6): "
+                          "see docs/design.md, known limits")
+@pytest.mark.parametrize("model", ["harsim", "sided"])
+def test_acceptance_mae_and_every_case_within_030(result, model):
     """Issue 5's acceptance: MAE <= 0.107 MPa (HARSIM's own) and every case within
-    0.30 MPa of the measured value. Strict: it fails as soon as the model meets it."""
-    errors = result.cases["pred_harsim_MPa"] - result.cases["measured_MPa"]
-    assert result.metrics["harsim"]["mae_MPa"] <= 0.107
+    0.30 MPa of the measured value, for the paper's relation and for the one with the
+    abdominal wall. Strict: it fails as soon as a model meets it."""
+    errors = result.cases[f"pred_{model}_MPa"] - result.cases["measured_MPa"]
+    assert result.metrics[model]["mae_MPa"] <= 0.107
     assert np.all(np.abs(errors) <= 0.30)
 
 

@@ -6,13 +6,14 @@ stiffness, as in the seed paper: a passive rest (a backrest one leans on) carrie
 deformed spine puts on it. A push is active: its force is what the person chooses. The
 model takes the choice that relieves the spine most,
 
-    min  max_k c_k + λ Σ_k c_k + ε |x|²,   c_k = max(0, N_k + |M_k| / d),
+    min  max_k c_k + λ Σ_k c_k + ε |x|²,   c_k = max(0, N_k + F_m(M_k)),
 
 over the push forces x (N): the peak over the disc levels (L5/S1 ... C2/C3) of the disc
-compression of the pressure relation (N compression, M the bending moment at level k, d
-its equivalent extensor arm, :data:`harsim_opt.pressure.HARSIM_MOMENT_ARM`; zero in net
-tension), which is what studies minimise, with their sum as a tie-breaker (λ = 0.01),
-subject to
+compression of the evaluation's pressure model (N compression at level k, F_m the pull
+of the equivalent muscle that balances its bending moment M_k,
+:func:`harsim_opt.pressure.muscle_force`, with the model's extensor and flexor arms;
+zero in net tension), which is what studies minimise, with their sum as a tie-breaker
+(λ = 0.01), subject to
 
 * each push presses along its surface normal and never pulls, with a tangential part
   within μ times its normal force if the push has a friction coefficient μ (the friction
@@ -111,11 +112,13 @@ class PushProgram:
     """One posture's cone program, in kN and kN·m (module docstring). Unknowns: push rows
     ``x (R,)``, base rows ``lam (B,)`` (contact normals and tangents, sole corners) and
     free base components ``(F,)``. Disc level k's compression is ``N0 + Na x`` and its
-    bending moment vector ``M0 + Ma x``; equilibrium reads ``A_push x + A_base lam +
+    sagittal (+ flexion) and lateral bending moments ``M0 + Ma x`` (``(K, 2)``,
+    ``(K, 2, R)``); equilibrium reads ``A_push x + A_base lam +
     A_free f = b``; ``contacts`` lists ``(row, μ)`` of every contact over ``[x; lam]``:
     that row (its normal) pushes and, with μ > 0, the next two (its tangents) stay within
     μ times it; ``G x <= h`` holds each arm's pushes to one side of the arm-load rule;
-    ``caps`` lists ``(row, largest normal force)`` of the pushes that have one."""
+    ``caps`` lists ``(row, largest normal force)`` of the pushes that have one; ``arm``
+    and ``flexor_arm`` (m) are the pressure model's muscle arms."""
 
     N0: np.ndarray
     Na: np.ndarray
@@ -129,6 +132,8 @@ class PushProgram:
     G: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     h: np.ndarray = field(default_factory=lambda: np.zeros(0))
     caps: tuple = ()
+    arm: float = HARSIM_MOMENT_ARM
+    flexor_arm: float = HARSIM_MOMENT_ARM
 
 
 @dataclass(frozen=True)
@@ -143,16 +148,20 @@ def solve_program(prog: PushProgram) -> ProgramSolution | None:
     """The push rows of the least peak disc compression, by Clarabel; None if the program
     is infeasible (:class:`NumericalError` if the solver fails otherwise).
 
-    Unknowns ``[x, lam, f, t, s, p]``: ``t_k >= max(0, N_k + s_k / d)``, ``s_k >= |M_k|``
-    (a second-order cone per level) and ``p >= t_k`` turn the objective
+    Unknowns ``[x, lam, f, t, s, g, p]``: ``t_k >= max(0, N_k + s_k)``, ``s_k >=
+    hypot(g_k, M_z,k / d)`` (a second-order cone per level) with ``g_k >= M_y,k / d`` and
+    ``g_k >= -M_y,k / d_flexor`` (the equivalent muscle's pull,
+    :func:`harsim_opt.pressure.muscle_force`), and ``p >= t_k`` turn the objective
     ``p + λ Σ t_k + ε |x|²`` into a quadratic cone program."""
     import clarabel
 
     R, B, F, K = prog.A_push.shape[1], prog.A_base.shape[1], prog.A_free.shape[1], _LEVELS
-    n = R + B + F + 2 * K + 1
-    ix, it, is_ = np.arange(R), R + B + F + np.arange(K), R + B + F + K + np.arange(K)
+    n = R + B + F + 3 * K + 1
+    ix = np.arange(R)
+    it, is_, ig = (R + B + F + j * K + np.arange(K) for j in range(3))
     ip = n - 1
     held = np.arange(R + B)
+    level = np.arange(K)
     rows, rhs, cones = [], [], []
 
     def block(A, b, cone):
@@ -163,24 +172,29 @@ def solve_program(prog: PushProgram) -> ProgramSolution | None:
     A = np.zeros((6, n))
     A[:, :R + B + F] = np.hstack([prog.A_push, prog.A_base, prog.A_free])
     block(A, prog.b, clarabel.ZeroConeT(6))
-    A = np.zeros((K, n))                       # N_k + s_k / d - t_k <= 0
-    A[:, ix], A[np.arange(K), it], A[np.arange(K), is_] = prog.Na, -1.0, 1.0 / HARSIM_MOMENT_ARM
+    A = np.zeros((K, n))                       # N_k + s_k - t_k <= 0
+    A[:, ix], A[level, it], A[level, is_] = prog.Na, -1.0, 1.0
     block(A, -prog.N0, clarabel.NonnegativeConeT(K))
     A = np.zeros((K, n))                       # t_k >= 0
-    A[np.arange(K), it] = -1.0
+    A[level, it] = -1.0
     block(A, np.zeros(K), clarabel.NonnegativeConeT(K))
     A = np.zeros((K, n))                       # p >= t_k
-    A[np.arange(K), it], A[:, ip] = 1.0, -1.0
+    A[level, it], A[:, ip] = 1.0, -1.0
     block(A, np.zeros(K), clarabel.NonnegativeConeT(K))
+    for arm in (prog.arm, -prog.flexor_arm):  # g_k >= M_y,k / (+-arm)
+        A = np.zeros((K, n))
+        A[:, ix], A[level, ig] = prog.Ma[:, 0] / arm, -1.0
+        block(A, -prog.M0[:, 0] / arm, clarabel.NonnegativeConeT(K))
     normals = [i for i, _ in prog.contacts]
     A = np.zeros((len(normals), n))
     A[np.arange(len(normals)), held[normals]] = -1.0
     block(A, np.zeros(len(normals)), clarabel.NonnegativeConeT(len(normals)))
-    for k in range(K):                         # (s_k, M_k) in the second-order cone
-        A = np.zeros((4, n))
-        A[0, is_[k]] = -1.0
-        A[1:, ix] = -prog.Ma[k]
-        block(A, np.concatenate([[0.0], prog.M0[k]]), clarabel.SecondOrderConeT(4))
+    for k in range(K):                         # (s_k, g_k, M_z,k / d) in the cone
+        A = np.zeros((3, n))
+        A[0, is_[k]], A[1, ig[k]] = -1.0, -1.0
+        A[2, ix] = -prog.Ma[k, 1] / prog.arm
+        block(A, np.array([0.0, 0.0, prog.M0[k, 1] / prog.arm]),
+              clarabel.SecondOrderConeT(3))
     for i, mu in prog.contacts:                # (μ N, T1, T2) in the friction cone
         if mu:
             A = np.zeros((3, n))
@@ -226,6 +240,16 @@ def _level_parts(weights, point, force, moment, nodes, axes):
     return compression.transpose(0, 2, 1), m.transpose(0, 2, 1, 3)
 
 
+def _sagittal_lateral(moment: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """Bending moment vectors ``(n, K, ..., 3)`` (world) as their components about each
+    level's left and posterior axes ``(n, K, ..., 2)``: the reported ``moment_y`` (+
+    flexion) and ``moment_z`` (+ to the left)."""
+    frame = axes[:, :_LEVELS, 1:3]                                     # (n, K, 2, 3)
+    extra = moment.ndim - 3
+    frame = frame.reshape(frame.shape[:2] + (1,) * extra + (2, 3))
+    return np.einsum("...ij,...j->...i", frame, moment)
+
+
 def _wrench_columns(directions: np.ndarray, points: np.ndarray) -> np.ndarray:
     """``(n, 6, r)`` whole-body wrench (force, moment about the origin) of unit forces
     along ``directions (r, 3)`` at world ``points (n, r, 3)``."""
@@ -250,7 +274,8 @@ def _free_base(n: int, any_wrench: bool, sole_height) -> np.ndarray:
 def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Support],
                 points: np.ndarray, nodes: np.ndarray, axes: np.ndarray, *,
                 feet: Sequence[str] = (), contacts: Sequence[Support] = (),
-                contact_points: np.ndarray | None = None, free_base: bool = False
+                contact_points: np.ndarray | None = None, free_base: bool = False,
+                arm: float = HARSIM_MOMENT_ARM, flexor_arm: float = HARSIM_MOMENT_ARM
                 ) -> PushSolution:
     """The pushes' forces (module docstring) in postures ``p``.
 
@@ -258,6 +283,8 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
     (n, 24, 3, 3)`` the spine's nodes and element frames. The base: the soles of ``feet``
     (sides on the floor), the lower-body ``contacts`` at ``contact_points`` and, with
     ``free_base``, a rigid or elastic lower-body support that can carry any wrench.
+    ``arm`` and ``flexor_arm`` (m): the pressure model's muscle arms (``pressure.
+    PressureModel``).
     """
     n = p.n
     rows = [_rows(s) for s in pushes]
@@ -293,12 +320,12 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
     b = -np.concatenate([f_app, m_app], axis=1)
     Ax = _wrench_columns(U, P)
     superior = axes[:, VERTEBRAE.index("T1"), 0]
-    arm = {side: np.isin(seg, ARM_SEGMENT_IDS[side]) for side in SIDES}
+    on_arm = {side: np.isin(seg, ARM_SEGMENT_IDS[side]) for side in SIDES}
     a = {side: np.einsum("nj,nj->n", applied.select(np.isin(
         np.arange(len(SEGMENTS)), ARM_SEGMENT_IDS[side])).force.sum(axis=1), superior)
         for side in SIDES}  # each arm's net force on the trunk along T1's axis, N
-    g = {side: np.einsum("rj,nj->nr", U, superior) * arm[side] for side in SIDES}
-    pushed = [side for side in SIDES if arm[side].any()]
+    g = {side: np.einsum("rj,nj->nr", U, superior) * on_arm[side] for side in SIDES}
+    pushed = [side for side in SIDES if on_arm[side].any()]
     x = np.zeros((n, len(U)))
     best = np.full(n, np.inf)
     # The arm-load rule puts an arm's loads on T1-T3 or C3-C7 by the sign of its net
@@ -309,16 +336,17 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
             zip(pushed, (np.full(n, c) for c in choice), strict=True))
         N0, B0 = _level_parts(spine_weights(applied.segment, toward), applied.point,
                               applied.force, applied.moment, nodes, axes)
-        N0, B0 = N0.sum(-1), B0.sum(-2)
+        N0, B0 = N0.sum(-1), _sagittal_lateral(B0.sum(-2), axes)
         Na, Ba = _level_parts(spine_weights(seg, toward), P, np.broadcast_to(U, P.shape),
                               np.zeros_like(P), nodes, axes)
+        Ba = _sagittal_lateral(Ba, axes)
         sign = np.array([-1.0 if c else 1.0 for c in choice])  # toward the head: a + g x > 0
         for k in range(n):
             G = sign[:, None] * np.array([g[side][k] for side in pushed]).reshape(-1, len(U))
             h = -sign * np.array([a[side][k] for side in pushed]) * _KN - _GROUP_MARGIN
             sol = solve_program(PushProgram(
                 _KN * N0[k], Na[k], _KN * B0[k], Ba[k].transpose(0, 2, 1), Ax[k], Ab[k],
-                free[k], _KN * b[k], structure, G, h, caps))
+                free[k], _KN * b[k], structure, G, h, caps, arm, flexor_arm))
             if sol is not None and sol.objective < best[k]:
                 best[k], x[k] = sol.objective, sol.x / _KN
     start = np.cumsum([0] + [len(r) for r in rows])

@@ -1,29 +1,37 @@
 """Intradiscal pressure (IDP) models, pluggable by name.
 
-Each model maps the compression ``N`` (N, positive in compression), the resultant bending
-moment ``M`` (N·m, >= 0) and the level index to a pressure in Pa, batched over any shape.
+Every model is one relation, IDP = k (N + F_m) / A, with ``N`` the compression (N,
+positive in compression) and ``F_m`` the pull of one equivalent trunk muscle that
+balances the level's bending moment (:func:`muscle_force`): flexion moments (``M_y > 0``,
+loads in front) by the extensors behind the disc at the arm ``d``, extension moments by
+a muscle at the model's flexor arm, lateral moments (``M_z``) at ``d``. Pressures are
+never negative: a level in net tension has zero IDP. Batched over any shape.
 
 ``harsim``
-    IDP = (N + |M|/d) / A with d = 0.0416 m and A = 1725 mm², one relation for every
-    level. It is the least-squares fit to the printed rows of the seed paper's Table 3
-    (case 2; L5/S1 excluded, its row does not follow the relation) and reproduces 23 of
-    the 24 printed pressures within 0.017 MPa (tests/test_pressure.py recomputes this).
-    N + |M|/d reads as the disc compression under one equivalent extensor muscle with a
-    4.16 cm moment arm; A as a disc area.
+    k = 1, d = 0.0416 m, A = 1725 mm² at every level, and extension moments at ``d`` as
+    well: the paper's ``(N + |M|/d) / A``. It is the least-squares fit to the printed rows
+    of the seed paper's Table 3 (case 2, all flexion; L5/S1 excluded, its row does not
+    follow the relation) and reproduces 23 of the 24 printed pressures within 0.017 MPa
+    (tests/test_pressure.py recomputes this). N + |M|/d reads as the disc compression
+    under one equivalent extensor with a 4.16 cm moment arm; A as a disc area.
+``sided``
+    ``harsim`` with the extension moments balanced by the abdominal wall in front of the
+    disc, at :data:`FLEXOR_MOMENT_ARM` (8.5 cm) instead of by extensors, which cannot
+    pull that way. It differs from ``harsim`` only where a level bends backwards: a
+    person leaning back, or legs hanging from the pelvis while the arms lift the body.
 ``physiological``
-    IDP = k · (N + |M|/d) / A_disc with each lumbar level's own disc area A_disc and the
-    force-to-pressure factor k = 1.5 (Nachemson's in-vivo calibration range 1.3-1.7,
-    as summarised in the project's reference notes). Lumbar disc areas 14-17 cm² (L1/L2
-    ... L5/S1, :func:`harsim_opt.anthropometry.lumbar_disc_areas`, U: typical values);
-    thoracic and cervical levels take the paper's vertebral cross-section of the vertebra
-    above (Table 1), as a stand-in for the missing disc areas.
-
-Pressures are never negative: a level in net tension has zero IDP.
+    k = 1.5 (Nachemson A (1960) Lumbar intradiscal pressure, Acta Orthop Scand Suppl 43;
+    the range 1.3-1.7 of ``reference/validation.md``) on each level's own disc area, with
+    the abdominal wall for extension moments as ``sided``. Lumbar disc areas 14-17 cm²
+    (L1/L2 ... L5/S1, :func:`harsim_opt.anthropometry.lumbar_disc_areas`, typical values,
+    not a measured table); thoracic and cervical levels take the paper's vertebral
+    cross-section of the vertebra above (Table 1), as a stand-in for the missing disc
+    areas.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -36,27 +44,68 @@ from ..errors import InputError
 HARSIM_MOMENT_ARM = 0.0416
 HARSIM_AREA = 1725e-6
 
-#: Force-to-pressure factor of the ``physiological`` model (Nachemson, k = 1.3-1.7).
+#: Equivalent flexor moment arm, m: the sagittal moment arm of the rectus abdominis about
+#: L4/L5 in upright standing, 8.5 cm (Jorgensen MJ, Marras WS, Smith FW, Pope MH (2005)
+#: Sagittal plane moment arms of the female lumbar region rectus abdominis in an upright
+#: neutral torso posture. Clin Biomech 20:242-246; five women, MRI; supine scans give
+#: smaller arms). One value for every level and person: no male or per-level figure
+#: measured standing is in the project's references.
+FLEXOR_MOMENT_ARM = 0.085
+
+#: Force-to-pressure factor of the ``physiological`` model (Nachemson 1960, k = 1.3-1.7).
 NACHEMSON_K = 1.5
 
 
-
-def disc_compression(compression, moment, arm: float = HARSIM_MOMENT_ARM):
-    """Disc compression N + |M|/d (N) under one equivalent extensor with moment arm d (m)."""
-    return np.asarray(compression, float) + np.abs(moment) / arm
-
-
-def harsim(compression, moment, areas=None):
-    """Paper-faithful IDP (Pa): (N + |M|/0.0416) / 1725 mm², clipped at zero."""
-    return np.maximum(disc_compression(compression, moment), 0.0) / HARSIM_AREA
-
-
-def physiological(compression, moment, areas):
-    """IDP (Pa) = 1.5 (N + |M|/d) / A_disc with per-level disc areas ``areas`` (m²)."""
-    return NACHEMSON_K * np.maximum(disc_compression(compression, moment), 0.0) / areas
+def muscle_force(flexion, lateral=0.0, arm: float = HARSIM_MOMENT_ARM,
+                 flexor_arm: float = FLEXOR_MOMENT_ARM):
+    """Pull (N) of the one equivalent trunk muscle that balances the bending moment:
+    ``hypot(M_y / a, M_z / arm)`` with ``a = arm`` (m) for flexion (``M_y >= 0``, N·m) and
+    ``a = flexor_arm`` (m) for extension; ``M_z`` the lateral moment, N·m. With both arms
+    equal it is ``|M| / arm``."""
+    flexion = np.asarray(flexion, float)
+    sagittal = np.where(flexion >= 0.0, flexion / arm, -flexion / flexor_arm)
+    return np.hypot(sagittal, np.asarray(lateral, float) / arm)
 
 
-MODELS: dict[str, Callable] = {"harsim": harsim, "physiological": physiological}
+def disc_compression(compression, flexion, lateral=0.0, arm: float = HARSIM_MOMENT_ARM,
+                     flexor_arm: float = FLEXOR_MOMENT_ARM):
+    """Disc compression N + F_m (N) under the equivalent muscle (:func:`muscle_force`)."""
+    return np.asarray(compression, float) + muscle_force(flexion, lateral, arm, flexor_arm)
+
+
+@dataclass(frozen=True)
+class PressureModel:
+    """IDP = ``k`` max(0, N + F_m) / A with the equivalent muscle's extensor ``arm`` and
+    ``flexor_arm`` (m); A is ``area`` (m²) at every level, or each level's disc area
+    where ``area`` is None."""
+
+    name: str
+    k: float
+    arm: float
+    flexor_arm: float
+    area: float | None
+
+    def __call__(self, compression, flexion, lateral=0.0, areas=None):
+        """IDP, Pa (module docstring); ``areas`` (m², per level) where ``area`` is None."""
+        if self.area is None and areas is None:
+            raise InputError("areas", None, f"the {self.name} model needs each level's disc "
+                             "area, m² (pressure.disc_areas)")
+        force = disc_compression(compression, flexion, lateral, self.arm, self.flexor_arm)
+        return self.k * np.maximum(force, 0.0) / (areas if self.area is None else self.area)
+
+
+MODELS: dict[str, PressureModel] = {m.name: m for m in (
+    PressureModel("harsim", 1.0, HARSIM_MOMENT_ARM, HARSIM_MOMENT_ARM, HARSIM_AREA),
+    PressureModel("sided", 1.0, HARSIM_MOMENT_ARM, FLEXOR_MOMENT_ARM, HARSIM_AREA),
+    PressureModel("physiological", NACHEMSON_K, HARSIM_MOMENT_ARM, FLEXOR_MOMENT_ARM, None),
+)}
+
+
+def pressure_model(name: str) -> PressureModel:
+    """The model of that name, with a clear error for unknown names."""
+    if name not in MODELS:
+        raise InputError("pressure_model", name, f"must be one of {', '.join(MODELS)}")
+    return MODELS[name]
 
 
 def disc_areas(vertebra_areas: np.ndarray) -> np.ndarray:
@@ -67,13 +116,13 @@ def disc_areas(vertebra_areas: np.ndarray) -> np.ndarray:
     return areas
 
 
-def intradiscal_pressure(compression, moment, *, model: str = "harsim", areas=None,
-                         dynamic: bool = False):
-    """IDP in Pa for compressions ``N`` and bending moments ``M`` (broadcast arrays).
+def intradiscal_pressure(compression, flexion, lateral=0.0, *, model: str = "harsim",
+                         areas=None, dynamic: bool = False):
+    """IDP in Pa for compressions ``N``, sagittal moments ``M_y`` (+ flexion) and lateral
+    moments ``M_z`` (N, N·m; broadcast arrays) by the named model. ``areas`` (m², per
+    level) are needed by the ``physiological`` model.
 
     ``dynamic`` multiplies by 1.2 for rapid movements (McGill & Norman 1985, as the paper).
     """
-    if model not in MODELS:
-        raise InputError("pressure_model", model, f"must be one of {', '.join(MODELS)}")
-    idp = MODELS[model](compression, moment, areas)
+    idp = pressure_model(model)(compression, flexion, lateral, areas)
     return idp * (DYNAMIC_FACTOR if dynamic else 1.0)

@@ -54,7 +54,8 @@ def format_validation(result) -> str:
 
 
 def _calibration_text(c: dict) -> str:
-    return (f"calibrated model: IDP = k (N + |M|/d) / A with k = {c['k']:.3f}, "
+    return (f"calibrated model: IDP = k (N + F_m) / A, F_m the equivalent muscle with "
+            f"extensor arm d, with k = {c['k']:.3f}, "
             f"d = {100 * c['moment_arm_m']:.2f} cm, A = {c['area_m2'] * 1e6:.0f} mm² "
             f"(k and d fitted on {c['fitted_on']}; see the leave-one-out row)")
 

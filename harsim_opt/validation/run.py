@@ -5,9 +5,10 @@ Cases are scenario files in a folder (default ``studies/validation``), each with
 et al. 2001, L4/L5), or ``kind = "thoracic"`` for the sitting 20 kg case (Polga et al.
 2004, and the paper's Table 4). Every case is evaluated with the same global model; the
 predicted L4/L5 pressure is compared with the measured and HARSIM's values, for each
-pressure model, with MAE, RMSE, Pearson r and Spearman's rank correlation. The main figures are those of the
-paper-faithful ``harsim`` model (nothing fitted to these data). The ``calibrated`` model,
-IDP = k (N + |M|/d) / A with the volunteer's disc area, has its two global constants k
+pressure model, with MAE, RMSE, Pearson r and Spearman's rank correlation. The main
+figures are those of the paper-faithful ``harsim`` model (nothing fitted to these data).
+The ``calibrated`` model, IDP = k (N + F_m) / A (F_m the equivalent muscle, extensor arm
+d) with the volunteer's disc area, has its two global constants k
 and d fitted to the ten cases: its leave-one-out error is reported beside the in-sample
 one, and it is not used outside the validation.
 """
@@ -19,12 +20,20 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy.optimize import least_squares
 from scipy.stats import spearmanr
 
 from ..body import build_skeleton
 from ..errors import InputError
 from ..names import LEVELS, ZONES
-from ..pressure import MODELS, disc_areas, intradiscal_pressure
+from ..pressure import (
+    HARSIM_MOMENT_ARM,
+    MODELS,
+    PressureModel,
+    disc_areas,
+    disc_compression,
+    intradiscal_pressure,
+)
 from ..scenario import evaluate_scenario, load_scenario
 from .compare import table3_comparison, table4_comparison
 from .paper import POLGA_THORACIC_MPA, table2
@@ -90,15 +99,24 @@ def metrics(predicted, measured) -> dict:
             "r": float(np.corrcoef(p, m)[0, 1]), "rho": float(spearmanr(p, m).statistic)}
 
 
-def fit_calibrated(compression, bending, measured, area: float) -> tuple[float, float]:
-    """Least-squares fit of IDP = k (N + |M|/d) / A: returns (k, d).
+def fit_calibrated(compression, flexion, lateral, measured, area: float,
+                   flexor_arm: float | None = None) -> tuple[float, float]:
+    """Least-squares fit of IDP = k (N + F_m) / A: returns (k, d).
 
-    Linear in (k/A, k/(A d)); ``area`` (m²) is held fixed, so the two fitted constants are
-    the force-to-pressure factor k and the equivalent extensor moment arm d (m).
+    ``F_m`` is the equivalent muscle of :func:`harsim_opt.pressure.muscle_force` with the
+    extensor arm d fitted and the ``flexor_arm`` kept (None: d on both sides, as
+    ``harsim``); ``area`` (m²) is held fixed, so the two fitted constants are the
+    force-to-pressure factor k and the extensor moment arm d (m). Nonlinear in d where a
+    moment is lateral or extending; the start is the paper's pair.
     """
-    X = np.c_[compression, np.abs(bending)]
-    (a, b), *_ = np.linalg.lstsq(X, np.asarray(measured) * 1e6, rcond=None)
-    return float(a * area), float(a / b)
+    N, y = np.asarray(compression, float), np.asarray(measured, float) * 1e6
+
+    def residual(v):
+        return v[0] * disc_compression(N, flexion, lateral, v[1], flexor_arm or v[1]) / area - y
+
+    fit = least_squares(residual, [1.0, HARSIM_MOMENT_ARM], x_scale=[1.0, 0.01],
+                        bounds=([0.0, 1e-3], [np.inf, 1.0]))
+    return float(fit.x[0]), float(fit.x[1])
 
 
 def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "harsim"
@@ -132,15 +150,15 @@ def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "ha
         row = {"case": int(case), "activity": t2.loc[case, "activity"], "file": path.name,
                "compression_N": float(ev.compression[0, k]),
                "bending_Nm": float(ev.bending[0, k]),
+               "flexion_Nm": float(ev.flexion[0, k]), "lateral_Nm": float(ev.lateral[0, k]),
                "measured_MPa": float(t2.loc[case, "measured_mpa"]),
                "harsim_MPa": float(t2.loc[case, "harsim_mpa"]),
                "area_m2": float(areas[k]),
                "warnings": "; ".join(str(w) for w in ev.warnings)}
-        for name in MODELS:
+        for name in MODELS:  # the loads already carry a dynamic factor
             row[f"pred_{name}_MPa"] = float(intradiscal_pressure(
-                ev.compression[0, k], ev.bending[0, k], model=name, areas=areas[k],
-                dynamic=ev.dynamic) / 1e6)
-        row["dynamic"] = ev.dynamic
+                ev.compression[0, k], ev.flexion[0, k], ev.lateral[0, k], model=name,
+                areas=areas[k]) / 1e6)
         rows.append(row)
         if case == 2:
             case2 = table3_comparison(ev)
@@ -148,7 +166,7 @@ def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "ha
         raise InputError("validation folder", str(folder),
                          "holds no case of Table 2 ([validation] case = 1 ... 10)")
     cases = pd.DataFrame(rows).sort_values("case").reset_index(drop=True)
-    calibration = _calibrate(cases)
+    calibration = _calibrate(cases, MODELS[main_model])
     out = {name: metrics(cases[f"pred_{name}_MPa"], cases.measured_MPa) for name in MODELS}
     out["calibrated"] = {**metrics(cases.pred_calibrated_MPa, cases.measured_MPa),
                          **{f"loo_{k}": v for k, v in
@@ -168,21 +186,26 @@ def _vertebra_areas(scenario):
     return vertebra_sections(scenario.subject).A
 
 
-def _calibrate(cases: pd.DataFrame) -> dict:
-    """Fit k and d on all cases (in-sample) and on each leave-one-out subset."""
-    N, M = cases.compression_N.to_numpy(), cases.bending_Nm.to_numpy()
-    scale = np.where(cases.dynamic, 1.2, 1.0)
-    y = cases.measured_MPa.to_numpy() / scale
+def _calibrate(cases: pd.DataFrame, model: PressureModel) -> dict:
+    """Fit k and d of ``model``'s relation (its flexor arm kept, or tied to d where the
+    model ties them) on all cases (in-sample) and on each leave-one-out subset."""
+    N, My, Mz = (cases[c].to_numpy() for c in ("compression_N", "flexion_Nm", "lateral_Nm"))
+    y = cases.measured_MPa.to_numpy()
     area = float(cases.area_m2.iloc[0])
-    k, d = fit_calibrated(N, M, y, area)
-    cases["pred_calibrated_MPa"] = scale * k * (N + np.abs(M) / d) / area / 1e6
+    flexor = None if model.flexor_arm == model.arm else model.flexor_arm
+
+    def predict(k, d, i=slice(None)):
+        return k * disc_compression(N[i], My[i], Mz[i], d, flexor or d) / area / 1e6
+
+    k, d = fit_calibrated(N, My, Mz, y, area, flexor)
+    cases["pred_calibrated_MPa"] = predict(k, d)
     loo = np.empty(len(cases))
     for i in range(len(cases)):
         keep = np.arange(len(cases)) != i
-        ki, di = fit_calibrated(N[keep], M[keep], y[keep], area)
-        loo[i] = scale[i] * ki * (N[i] + abs(M[i]) / di) / area / 1e6
+        loo[i] = predict(*fit_calibrated(N[keep], My[keep], Mz[keep], y[keep], area, flexor),
+                         i)
     cases["calibrated_loo_MPa"] = loo
-    return {"k": k, "moment_arm_m": d, "area_m2": area,
+    return {"k": k, "moment_arm_m": d, "area_m2": area, "relation": model.name,
             "fitted_on": "the ten in-vivo cases of Table 2 (Wilke et al. 2001)"}
 
 
