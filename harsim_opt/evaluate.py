@@ -266,7 +266,7 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     idp = intradiscal_pressure(compression, joint_loads[:, :len(LEVELS), 4],
                                joint_loads[:, :len(LEVELS), 5], model=model.name,
                                areas=areas, dynamic=dynamic)
-    warnings += _balance_warnings(sk, p, lower_results)
+    warnings += _balance_warnings(sk, p, lower_results[:len(base)], lower_results[len(base):])
     warnings += _slip_warnings(upper + lower, list(upper_results) + lower_results)
     warnings += [PostureWarning("no push lets the floor and the seat hold the rest of the "
                                 "body: the pushes carry nothing", int(k))
@@ -510,16 +510,16 @@ def _slip_warnings(supports, results) -> list[PostureWarning]:
     return out
 
 
-def _balance_warnings(sk, p, results) -> list[PostureWarning]:
+def _balance_warnings(sk, p, lower, feet) -> list[PostureWarning]:
     """Warnings where the floor and the seat would have to do what they cannot: pull the
     body down, or push with the centre of pressure of their combined reaction outside
     their contact area (the convex hull of the soles, heel-toe by foot breadth, and of the
     seat contact points that carry load). The combined reaction is what statics fixes
     once the other supports have theirs; how two rigid floor clamps share it between the
-    feet is a stiffness artefact, so single feet are not judged."""
-    feet = [r for r in results if r.label.startswith("floor under")]
-    seat = [r for r in results if r.kind == "contact" and r not in feet
-            and LOWER_BODY[SEGMENTS.index(r.segment)]]
+    feet is a stiffness artefact, so single feet are not judged. ``lower``: the results of
+    the user's supports on the pelvis and legs (its contacts are the seat); ``feet``:
+    those of the floor clamps."""
+    seat = [r for r in lower if r.kind == "contact"]
     base = feet + seat
     if not base:
         return []

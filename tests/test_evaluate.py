@@ -252,6 +252,18 @@ def test_feet_sharing_a_seated_load_are_not_judged_one_by_one():
     assert not any("not balanced" in str(w) for w in ev.warnings)
 
 
+def test_a_seat_labelled_like_the_floor_is_judged_as_a_seat():
+    """The balance check knows the floor clamps by what they are, not by their labels: a
+    user's seat contacts called "floor under ..." are still the seat (they used to be taken
+    for feet, whose soles were then looked up by the label's last letter)."""
+    named = [Support("pelvis", "contact", [[0, 0, 1.0]], point=s.point,
+                     label=f"floor under the chair {i}") for i, s in enumerate(SEAT)]
+    plain = evaluate(SK, _reclined(), (), [BACKREST] + SEAT)
+    renamed = evaluate(SK, _reclined(), (), [BACKREST] + named)
+    assert [str(w) for w in renamed.warnings] == [str(w) for w in plain.warnings]
+    np.testing.assert_allclose(renamed.idp, plain.idp)
+
+
 def test_outside_distance_of_a_point_and_a_polygon():
     from harsim_opt.evaluate import _outside
 

@@ -402,3 +402,17 @@ def test_near_best_walks_out_from_the_best_until_a_point_is_worse():
     assert near_best(rows, "table_height") == (0.9, 1.0)
     rows["feasible"] = False
     assert near_best(rows, "table_height") is None
+
+
+def test_person_keys_tell_apart_bodies_that_differ_only_in_own_lengths_or_scaling():
+    """The key names the skeleton cache's entries and the case ids: two persons of the
+    same stature and mass with their own segment lengths or vertebra scaling are two
+    bodies; a plain person's key is the one earlier runs wrote."""
+    from harsim_opt.anthropometry import Subject
+    from harsim_opt.study.spec import Person
+
+    plain = Person("a", Subject("male", 1.75, 75.0))
+    scaled = Person("b", Subject("male", 1.75, 75.0, scale_vertebrae=True))
+    longer = Person("c", Subject("male", 1.75, 75.0, segment_lengths={"thigh": 0.45}))
+    assert len({plain.key, scaled.key, longer.key}) == 3
+    assert plain.key == '["male", "1.75", "75.0", "20+"]'

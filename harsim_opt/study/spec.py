@@ -197,8 +197,14 @@ class Person:
 
     @property
     def key(self) -> str:
-        """Stable identity of the body (not of the label), for case ids."""
-        return json.dumps([self.sex, repr(self.stature_m), repr(self.mass_kg), self.age_group])
+        """Stable identity of the body (not of the label), for case ids and the skeleton
+        cache: every field of the subject that shapes the body (own segment lengths and
+        vertebra scaling only where given, so that other keys stay as they were)."""
+        b = self.body
+        own = ([sorted((k, repr(float(v))) for k, v in (b.segment_lengths or {}).items()),
+                b.scale_vertebrae] if b.segment_lengths or b.scale_vertebrae else [])
+        return json.dumps([self.sex, repr(self.stature_m), repr(self.mass_kg), self.age_group,
+                           *own])
 
     def references(self) -> dict[str, float]:
         """``person.*`` values a template may reference: body dimensions, m, and mass, kg."""
