@@ -156,6 +156,19 @@ def test_categorical_when_patches_merge(tmp_path):
     assert both["posture"]["spine_deg"] == one["posture"]["spine_deg"]  # tables merge
 
 
+def test_every_categorical_value_is_checked_when_the_file_is_read(tmp_path):
+    """A bad value past the first 64 categorical combinations is refused on reading."""
+    values = list(range(1, 65)) + [-1]
+    text = (GOOD.replace("mass_kg = 2.5", 'mass_kg = "${load_kg}"')
+            + f"[variables.load_kg]\nvalues = {values}\n")
+    path = write(tmp_path, text)
+    with pytest.raises(InputError) as info:
+        load_study(path)
+    exc = info.value
+    assert (exc.field, exc.value, exc.line) == ("scenario.load[0].mass_kg", -1, 16)
+    assert "must be > 0" in exc.allowed and "load_kg = -1" in exc.allowed
+
+
 def test_deep_merge_rules():
     base = {"a": {"x": 1, "y": 2}, "l": [{"k": 1}], "v": [1, 2]}
     deep_merge(base, {"a": {"y": 3}, "l": [{"k": 2}], "v": [9]})

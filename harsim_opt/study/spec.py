@@ -164,7 +164,8 @@ MAX_PRESCAN = 1000
 #: Largest values a ``[reduced]`` block may give: a reduced run is a quick check.
 _REDUCED_MAXIMA = {"points": 20, "samples": 200, "maxiter": 100, "popsize": 50,
                    "prescan": 50}
-#: Categorical combinations checked when a study is read (each one's filled template).
+#: Categorical combinations a study may have for every one to be checked when it is read
+#: (more: each value once, see :func:`_check_designs`).
 _CHECK_COMBINATIONS = 64
 
 _PERSON_LABEL = re.compile(
@@ -1040,9 +1041,28 @@ def _check_strategy(r: _Reader, data: Mapping, design: Mapping) -> None:
             r.fail(source, n, f"unknown handling strategy; allowed: {', '.join(STRATEGIES)}")
 
 
+def _check_designs(variables: Sequence[Variable]) -> list[dict]:
+    """The designs whose filled templates are checked when a study is read: every
+    categorical combination if there are at most :data:`_CHECK_COMBINATIONS`, else each
+    value of each categorical variable once (the others at their first value), so that
+    the checks grow with the number of values, not of combinations; each with the other
+    variables at their lower and at their upper bound."""
+    cats = [v for v in variables if v.kind == "categorical"]
+    nums = [v for v in variables if v.kind != "categorical"]
+    ends = ("lower", "upper") if nums else ("lower",)
+    if math.prod(len(v.values) for v in cats) <= _CHECK_COMBINATIONS:
+        combos = [dict(zip([v.name for v in cats], c))
+                  for c in itertools.product(*[v.values for v in cats])]
+    else:
+        first = {v.name: v.values[0] for v in cats}
+        combos = [first] + [{**first, v.name: x} for v in cats for x in v.values[1:]]
+    return [{**c, **{v.name: v.clip(getattr(v, end)) for v in nums}}
+            for c in combos for end in ends]
+
+
 def _check_template(r: _Reader, study: Study) -> None:
     """Every reference known, every variable used, every filled template a valid scenario
-    (each categorical combination, continuous variables at both bounds)."""
+    (the designs of :func:`_check_designs`)."""
     from ..scenario import scenario_from_dict
 
     person = study.population[0]
@@ -1066,25 +1086,18 @@ def _check_template(r: _Reader, study: Study) -> None:
             r.fail(f"variables.{v.name}", v.name, "is not used: reference it in [scenario] as "
                                                   f"\"${{{v.name}}}\" (or give it when "
                                                   "tables)")
-    cats = [v for v in study.variables if v.kind == "categorical"]
-    nums = [v for v in study.variables if v.kind != "categorical"]
-    combos = list(itertools.islice(itertools.product(*[v.values for v in cats]),
-                                   _CHECK_COMBINATIONS))
     subject = {"sex": person.sex, "stature_m": person.stature_m, "mass_kg": person.mass_kg}
-    for combo in combos:
-        for end in ("lower", "upper"):
-            design = {v.name: c for v, c in zip(cats, combo)}
-            design.update({v.name: v.clip(getattr(v, end)) for v in nums})
-            try:
-                data = study.fill(design, person, refs)
-                scenario_from_dict({**data, "subject": subject})
-                _check_strategy(r, data, design)
-            except InputError as exc:
-                if exc.source == r.source:
-                    raise
-                name = exc.field if exc.field.startswith(("scenario", "variables")) \
-                    else f"scenario.{exc.field}"
-                at = ", ".join(f"{k} = {v!r}" for k, v in design.items())
-                r.fail(name, exc.value, f"{exc.allowed} (with {at})")
-            except HarsimError as exc:
-                r.fail("scenario", None, f"{exc}")
+    for design in _check_designs(study.variables):
+        try:
+            data = study.fill(design, person, refs)
+            scenario_from_dict({**data, "subject": subject})
+            _check_strategy(r, data, design)
+        except InputError as exc:
+            if exc.source == r.source:
+                raise
+            name = exc.field if exc.field.startswith(("scenario", "variables")) \
+                else f"scenario.{exc.field}"
+            at = ", ".join(f"{k} = {v!r}" for k, v in design.items())
+            r.fail(name, exc.value, f"{exc.allowed} (with {at})")
+        except HarsimError as exc:
+            r.fail("scenario", None, f"{exc}")
