@@ -104,12 +104,9 @@ class _Reader:
         self.source, self.text = source, text
 
     def line(self, dotted: str) -> int | None:
-        key = dotted.rsplit(".", 1)[-1].split("[")[0]
-        for i, ln in enumerate(self.text.splitlines(), 1):
-            if re.match(rf"\s*{re.escape(key)}\s*=", ln) or re.search(
-                    rf"[{{,]\s*{re.escape(key)}\s*=", ln):
-                return i
-        return None
+        from .study.locate import KeyLocator
+
+        return KeyLocator(self.text).line(dotted)
 
     def fail(self, dotted: str, value, allowed: str):
         raise InputError(dotted, value, allowed, source=self.source, line=self.line(dotted))

@@ -110,9 +110,11 @@ def workplace_from_dict(data: dict | None):
 
 
 def check_references(task, workplace) -> None:
-    """The task's landmarks, body parts and workplace references exist: checked when the
-    file is read (with its field), not first when a posture is predicted."""
-    from .posture.bodyparts import part_names
+    """The task's landmarks, body parts and workplace references exist, no landmark has
+    two targets and no body part rests twice on the same surface (it may rest on two
+    surfaces): checked when the file is read (with its field), not first when a posture
+    is predicted."""
+    from .posture.bodyparts import expand_part, part_names
 
     parts = part_names()
     for i, t in enumerate(task.targets):
@@ -130,6 +132,23 @@ def check_references(task, workplace) -> None:
         _reference(workplace.__getitem__, task.hold.item, "task.hold.item")
     if task.seat is not None:
         _reference(workplace.__getitem__, task.seat, "task.seat")
+    _once([(t.landmark, [t.landmark]) for t in task.targets], "task.targets[{}].landmark",
+          "a landmark has one target")
+    _once([(r.part, [(p, r.surface) for p in expand_part(r.part)]) for r in task.rests],
+          "task.rests[{}].part", "a body part rests on a surface once (it may rest on "
+          "another; a group such as feet is its parts)")
+
+
+def _once(entries, field: str, rule: str) -> None:
+    """No key given by two entries: ``entries`` are (value, keys) per entry, ``field``
+    an entry's field (``{}`` its index); a repeat names the entry that gave it first."""
+    first: dict = {}
+    for i, (value, keys) in enumerate(entries):
+        for key in keys:
+            j = first.setdefault(key, i)
+            if j != i:
+                raise InputError(field.format(i), value, f"is already given by entry {j} "
+                                 f"({field.format(j).rsplit('.', 1)[0]}): {rule}")
 
 
 def _reference(look_up, value, field: str) -> None:

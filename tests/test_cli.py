@@ -155,6 +155,18 @@ SUBJECT = "[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n"
     (SUBJECT + "[workplace.chair]\n"
      "kind = 'seat'\nbackrest_angle_deg = 'x'\n[task]\nstance = 'sitting'\n",
      ["backrest_angle_deg", "'x'", "number of degrees", "line 7"]),
+    (SUBJECT + "[task]\nstance = 'standing'\n"
+     "[[task.targets]]\nlandmark = 'grip_r'\nposition = [0.3, -0.1, 1]\n"
+     "[[task.targets]]\nlandmark = 'grip_r'\nposition = [0.4, -0.1, 1]\n",
+     ["task.targets[1].landmark = 'grip_r'", "already given by entry 0", "line 11"]),
+    (SUBJECT + "[workplace.table]\nkind = 'table'\nheight = 0.8\n[task]\nstance = 'standing'\n"
+     "[[task.rests]]\npart = 'grip_l'\nsurface = 'table.top'\n"
+     "[[task.rests]]\npart = 'grip_l'\nsurface = 'table.top'\n",
+     ["task.rests[1].part = 'grip_l'", "already given by entry 0", "line 14"]),
+    (SUBJECT + "[task]\nstance = 'standing'\n"
+     "[[task.rests]]\npart = 'feet'\nsurface = 'floor.top'\n"
+     "[[task.rests]]\npart = 'heel_l'\nsurface = 'floor.top'\n",
+     ["task.rests[1].part = 'heel_l'", "already given by entry 0", "line 11"]),
 ])
 def test_evaluate_bad_scenarios_exit_2(capsys, tmp_path, text, needles):
     path = tmp_path / "bad.toml"
@@ -165,6 +177,17 @@ def test_evaluate_bad_scenarios_exit_2(capsys, tmp_path, text, needles):
     assert str(path) in err
     for needle in needles:
         assert needle in err, (needle, err)
+
+
+def test_a_body_part_may_rest_on_two_surfaces():
+    from harsim_opt.scenario import parse_scenario
+
+    text = (SUBJECT + "[workplace.table]\nkind = 'table'\nheight = 0.8\n"
+            "[workplace.shelf]\nkind = 'shelf'\nheight = 0.8\nposition = [0.2, 0.5]\n"
+            "[task]\nstance = 'standing'\n"
+            "[[task.rests]]\npart = 'forearm_l'\nsurface = 'table.top'\n"
+            "[[task.rests]]\npart = 'forearm_l'\nsurface = 'shelf.top'\n")
+    assert [r.surface for r in parse_scenario(text).task.rests] == ["table.top", "shelf.top"]
 
 
 def test_evaluate_file_that_is_not_utf8(capsys, tmp_path):

@@ -318,6 +318,25 @@ def test_unknown_handling_strategy(tmp_path):
     assert info.value.line is not None
 
 
+def test_a_when_patch_that_targets_a_landmark_again_is_refused(tmp_path):
+    """Arrays of tables append: a patch's second target for grip_r is a conflict."""
+    pytest.importorskip("harsim_opt.posture")
+    from harsim_opt.study.templates import render_study
+
+    text = render_study("support-placement") + textwrap.dedent("""\
+        [variables.reach]
+        values = ["one", "two"]
+        [[variables.reach.when.two.task.targets]]
+        landmark = "grip_r"
+        position = [0.5, -0.15, 1.0]
+        """)
+    with pytest.raises(InputError) as info:
+        load_study(write(tmp_path, text))
+    exc = info.value
+    assert (exc.field, exc.value) == ("scenario.task.targets[1].landmark", "grip_r")
+    assert "already given by entry 0" in exc.allowed and "reach = 'two'" in exc.allowed
+
+
 def test_toml_syntax_error_has_line(tmp_path):
     path = write(tmp_path, GOOD.replace("min = 0.6", "min = = 0.6"))
     with pytest.raises(InputError) as info:
