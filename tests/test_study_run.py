@@ -159,6 +159,49 @@ def test_polish_starts_from_its_own_alternatives_optimum(monkeypatch):
     assert polished["b"] == pytest.approx(0.2, abs=1e-4)
 
 
+def _rough(study, person, designs, *, source, cache=None):
+    """Synthetic rows in place of evaluate_designs: a bowl with a ripple far finer than
+    the range, like a posture prediction's tolerance (a local search never settles)."""
+    rows = []
+    for d in designs:
+        u, w = (d["table_height"] - 0.6) / 0.7, (d["lean"] + 10) / 30
+        f = 0.5 + (u - 0.3) ** 2 + (w - 0.6) ** 2 + 1e-3 * np.sin(1e4 * u) * np.cos(1e4 * w)
+        rows.append({"case_id": case_id(study.eval_hash, person.key, d, study.names),
+                     "source": source, **d, "person": person.label, "objective_MPa": f,
+                     "failed": False, "feasible": True})
+    return rows
+
+
+@pytest.mark.parametrize("algorithm", ["shgo", "differential_evolution"])
+def test_reduced_search_stops_after_the_reduced_evaluations(monkeypatch, algorithm):
+    """A reduced run bounds every optimiser by the evaluations of its short differential
+    evolution: shgo's local searches have no iteration limit of their own."""
+    monkeypatch.setattr(runner_module, "evaluate_designs", _rough)
+    s = study_2d("optimize", algorithm=algorithm).reduced()
+    m = s.method
+    assert (m.maxiter, m.popsize, m.polish) == (6, 5, False)
+    assert m.max_evaluations == 5 * 2 * (6 + 1)
+    rows, info = runner_module.run_optimize({"study": s, "persons": s.population[:1],
+                                             "source": "optimize", "cache": {}})
+    assert len(rows) == info["evaluations"] <= m.max_evaluations
+    assert info["searches"][0]["algorithm"] == algorithm
+    assert info["best"] is not None
+
+
+def test_reduced_integer_search_evaluates_the_reduced_grid():
+    text = (TABLE_1D.replace("${table_height}", "(${table_height} / 100)")
+            .replace("min = 0.6\nmax = 1.3\nunit = \"m\"", 'type = "integer"\nmin = 60\n'
+                     'max = 130\nunit = "cm"'))
+    s = parse_study(text + _method("optimize"), "integer_1d.toml")
+    rows, info = runner_module.run_optimize({"study": s.reduced(), "persons": s.population[:1],
+                                             "source": "optimize", "cache": {}})
+    assert info["searches"][0]["algorithm"] == "every value of the grid"
+    assert sorted(r["table_height"] for r in rows) == [60, 78, 95, 112, 130]
+    full, _ = runner_module.run_optimize({"study": s, "persons": s.population[:1],
+                                          "source": "optimize", "cache": {}})
+    assert len(full) == 71
+
+
 def test_population_objective_is_aggregated_per_design(dense_1d):
     d = dense_1d.designs
     assert len(d) == 71 and d["feasible"].all()

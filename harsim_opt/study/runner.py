@@ -23,7 +23,8 @@ Methods
     the objective is evaluated beside the common optimum along each variable
     (sensitivity). A design that fails for some person scores
     :data:`PENALTY_FAILED_MPA`; one violating a constraint
-    :data:`PENALTY_INFEASIBLE_MPA` plus its objective.
+    :data:`PENALTY_INFEASIBLE_MPA` plus its objective. A reduced run's search starts no
+    batch of designs after its method's ``max_evaluations`` (see ``Study.reduced``).
 
 The same study with the same seed gives the same table from run to run and whatever the
 executor: tasks are formed independently of the number of workers and their results are
@@ -171,10 +172,13 @@ class _Problem:
         return None, np.inf  # pragma: no cover
 
 
-def _search(prob: _Problem, study, fixed: dict) -> dict:
-    """Optimise the continuous and integer variables with the categorical ones fixed."""
-    from scipy import optimize
+class _Spent(Exception):
+    """A search has evaluated its ``max_evaluations`` designs."""
 
+
+def _search(prob: _Problem, study, fixed: dict) -> dict:
+    """Optimise the continuous and integer variables with the categorical ones fixed;
+    no batch of designs starts after ``max_evaluations`` evaluations, if given."""
     m = study.method
     nums = [v for v in study.variables if v.kind != "categorical"]
 
@@ -183,61 +187,80 @@ def _search(prob: _Problem, study, fixed: dict) -> dict:
         return {n: d[n] for n in study.names}
 
     start = prob.nfev
+
+    def values(designs) -> np.ndarray:
+        if m.max_evaluations is not None and prob.nfev - start >= m.max_evaluations:
+            raise _Spent
+        return prob.values(designs)
+
     info: dict = {"fixed": {k: canonical(v) for k, v in fixed.items()}}
-    if len(nums) == 1 and nums[0].kind == "continuous" and m.algorithm in ("auto", "brent"):
-        v = nums[0]
-        grid = np.linspace(v.lower, v.upper, m.prescan)
-        f = prob.values([design([x]) for x in grid])
-        if np.all(f >= PENALTY_FAILED_MPA):
-            info.update(algorithm="pre-scan", message="every pre-scan point failed: no "
-                                                      "search", evaluations=prob.nfev - start)
-            return info
-        i = int(np.argmin(f))
-        a, b = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-        res = optimize.minimize_scalar(lambda x: float(prob.values([design([x])])[0]),
-                                       bounds=(a, b), method="bounded",
-                                       options={"xatol": m.xatol * v.span})
-        info.update(algorithm="pre-scan + bounded Brent", bracket=[float(a), float(b)],
-                    message=str(res.message))
-    elif len(nums) == 1 and nums[0].kind == "integer" and len(nums[0].grid()) <= _EXHAUSTIVE:
-        prob.values([design([x]) for x in range(int(nums[0].lower), int(nums[0].upper) + 1)])
-        info.update(algorithm="every integer value", message="exhaustive")
-    else:
-        bounds = [(v.lower, v.upper) for v in nums]
-        integrality = [v.kind == "integer" for v in nums]
-        algorithm = "shgo" if m.algorithm == "shgo" else "differential_evolution"
-        if algorithm == "differential_evolution":
-            res = optimize.differential_evolution(
-                lambda X: prob.values([design(x) for x in np.asarray(X).T]), bounds,
-                maxiter=m.maxiter, popsize=m.popsize, polish=False, init="latinhypercube",
-                updating="deferred", vectorized=True, callback=lambda *a, **k: prob.all_failed(),
-                integrality=integrality if any(integrality) else None,
-                **_seed_kw(optimize.differential_evolution, m.seed))
-        else:
-            res = optimize.shgo(lambda x: float(prob.values([design(x)])[0]), bounds,
-                                n=max(16, 2 ** len(nums) * 4), iters=1,
-                                sampling_method="simplicial",
-                                options={"maxfev": m.maxiter * m.popsize * len(nums)})
-        info.update(algorithm=algorithm, message=str(res.message))
-        cont = [k for k, v in enumerate(nums) if v.kind == "continuous"]
-        if m.polish and cont:
-            best, _ = prob.best(fixed)  # this combination's best, not another's
-            x0 = np.array([best[v.name] for v in nums], float)
-            lo = np.array([nums[k].lower for k in cont])
-            span = np.array([nums[k].span for k in cont])
-
-            def polish(u):
-                x = x0.copy()
-                x[cont] = lo + np.clip(u, 0.0, 1.0) * span
-                return float(prob.values([design(x)])[0])
-
-            p = optimize.minimize(polish, (x0[cont] - lo) / span, method="Nelder-Mead",
-                                  bounds=[(0.0, 1.0)] * len(cont),
-                                  options={"xatol": m.xatol, "fatol": 1e-5,
-                                           "maxfev": 40 * len(cont) + 40})
-            info["polish"] = f"Nelder-Mead: {p.message}"
+    try:
+        _optimise(values, design, nums, m, prob, fixed, info)
+    except _Spent:
+        info["message"] = f"stopped at the reduced run's {m.max_evaluations} evaluations"
     info["evaluations"] = prob.nfev - start
     return info
+
+
+def _optimise(values, design, nums, m, prob: _Problem, fixed: dict, info: dict) -> None:
+    """The search of :func:`_search` (``values``: the penalised objective of designs),
+    its algorithm and message put in ``info``."""
+    from scipy import optimize
+
+    if len(nums) == 1 and nums[0].kind == "continuous" and m.algorithm in ("auto", "brent"):
+        v = nums[0]
+        info["algorithm"] = "pre-scan + bounded Brent"
+        grid = np.linspace(v.lower, v.upper, m.prescan)
+        f = values([design([x]) for x in grid])
+        if np.all(f >= PENALTY_FAILED_MPA):
+            info.update(algorithm="pre-scan", message="every pre-scan point failed: no "
+                                                      "search")
+            return
+        i = int(np.argmin(f))
+        a, b = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+        info["bracket"] = [float(a), float(b)]
+        res = optimize.minimize_scalar(lambda x: float(values([design([x])])[0]),
+                                       bounds=(a, b), method="bounded",
+                                       options={"xatol": m.xatol * v.span})
+        info["message"] = str(res.message)
+        return
+    if len(nums) == 1 and nums[0].kind == "integer" and len(nums[0].grid()) <= _EXHAUSTIVE:
+        info.update(algorithm="every value of the grid", message="exhaustive")
+        values([design([x]) for x in nums[0].grid()])  # reduced runs: thinned to points
+        return
+    bounds = [(v.lower, v.upper) for v in nums]
+    integrality = [v.kind == "integer" for v in nums]
+    info["algorithm"] = "shgo" if m.algorithm == "shgo" else "differential_evolution"
+    if info["algorithm"] == "differential_evolution":
+        res = optimize.differential_evolution(
+            lambda X: values([design(x) for x in np.asarray(X).T]), bounds,
+            maxiter=m.maxiter, popsize=m.popsize, polish=False, init="latinhypercube",
+            updating="deferred", vectorized=True, callback=lambda *a, **k: prob.all_failed(),
+            integrality=integrality if any(integrality) else None,
+            **_seed_kw(optimize.differential_evolution, m.seed))
+    else:
+        res = optimize.shgo(lambda x: float(values([design(x)])[0]), bounds,
+                            n=max(16, 2 ** len(nums) * 4), iters=1,
+                            sampling_method="simplicial",
+                            options={"maxfev": m.maxiter * m.popsize * len(nums)})
+    info["message"] = str(res.message)
+    cont = [k for k, v in enumerate(nums) if v.kind == "continuous"]
+    if m.polish and cont:
+        best, _ = prob.best(fixed)  # this combination's best, not another's
+        x0 = np.array([best[v.name] for v in nums], float)
+        lo = np.array([nums[k].lower for k in cont])
+        span = np.array([nums[k].span for k in cont])
+
+        def polish(u):
+            x = x0.copy()
+            x[cont] = lo + np.clip(u, 0.0, 1.0) * span
+            return float(values([design(x)])[0])
+
+        p = optimize.minimize(polish, (x0[cont] - lo) / span, method="Nelder-Mead",
+                              bounds=[(0.0, 1.0)] * len(cont),
+                              options={"xatol": m.xatol, "fatol": 1e-5,
+                                       "maxfev": 40 * len(cont) + 40})
+        info["polish"] = f"Nelder-Mead: {p.message}"
 
 
 def run_optimize(task: Mapping) -> tuple[list[dict], dict]:

@@ -69,8 +69,11 @@ Layout (SI units; keys carry their unit where it is not obvious)::
     points = 11
 
     [reduced]                            # what --reduced runs (default: the first and
-    people = ["female P5", "male P95"]   # the last person, at most 5 points a variable)
-    points = 4
+    people = ["female P5", "male P95"]   # the last person, at most 5 points a variable,
+    points = 4                           # short optimisations; every optimiser, shgo
+                                         # too, starts no batch of designs after popsize *
+                                         # variables * (maxiter + 1) evaluations, what
+                                         # differential evolution takes)
 
 A categorical variable's ``when`` sub-tables are deep-merged into the scenario: tables
 merge key by key, arrays of tables (``[[...support]]``, ``[[...load]]``) are appended,
@@ -403,6 +406,9 @@ class Method:
     points: int = 11
     samples: int = 32
     chunk_size: int = 16
+    #: Most designs one search evaluates before it stops (None: as many as its algorithm
+    #: takes); set by :meth:`Study.reduced`.
+    max_evaluations: int | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -466,7 +472,10 @@ class Study:
         """The study at reduced size: the ``[reduced]`` people (default: the first and the
         last person), at most :data:`REDUCED_POINTS` grid points a variable,
         :data:`REDUCED_SAMPLES` samples, and a short optimisation (coarser ``xatol``, no
-        polish) unless ``[reduced]`` says otherwise."""
+        polish) unless ``[reduced]`` says otherwise. Every search, whatever its algorithm
+        (shgo's local searches have no iteration limit of their own), starts no batch of
+        designs after the evaluations of that differential evolution, ``popsize *
+        variables * (maxiter + 1)``."""
         r = self.reduced_spec
         if "people" in r:
             by_label = {p.label: p for p in self.population}
@@ -484,6 +493,9 @@ class Study:
             prescan=int(r.get("prescan", min(m.prescan, REDUCED_PRESCAN))),
             xatol=float(r.get("xatol", max(m.xatol, REDUCED_XATOL))),
             polish=bool(r.get("polish", False)))
+        searched = max(1, sum(v.kind != "categorical" for v in self.variables))
+        method = dataclasses.replace(
+            method, max_evaluations=method.popsize * searched * (method.maxiter + 1))
         variables = tuple(
             dataclasses.replace(v, points=method.points, step=None)
             if v.kind != "categorical" and len(v.grid(method.points)) > method.points else v
