@@ -156,6 +156,19 @@ def test_categorical_when_patches_merge(tmp_path):
     assert both["posture"]["spine_deg"] == one["posture"]["spine_deg"]  # tables merge
 
 
+def test_every_categorical_value_is_checked_when_the_file_is_read(tmp_path):
+    """A bad value past the first 64 categorical combinations is refused on reading."""
+    values = list(range(1, 65)) + [-1]
+    text = (GOOD.replace("mass_kg = 2.5", 'mass_kg = "${load_kg}"')
+            + f"[variables.load_kg]\nvalues = {values}\n")
+    path = write(tmp_path, text)
+    with pytest.raises(InputError) as info:
+        load_study(path)
+    exc = info.value
+    assert (exc.field, exc.value, exc.line) == ("scenario.load[0].mass_kg", -1, 16)
+    assert "must be > 0" in exc.allowed and "load_kg = -1" in exc.allowed
+
+
 def test_deep_merge_rules():
     base = {"a": {"x": 1, "y": 2}, "l": [{"k": 1}], "v": [1, 2]}
     deep_merge(base, {"a": {"y": 3}, "l": [{"k": 2}], "v": [9]})
@@ -303,6 +316,25 @@ def test_unknown_handling_strategy(tmp_path):
     assert info.value.value == "levitate"
     assert "unknown handling strategy" in info.value.allowed
     assert info.value.line is not None
+
+
+def test_a_when_patch_that_targets_a_landmark_again_is_refused(tmp_path):
+    """Arrays of tables append: a patch's second target for grip_r is a conflict."""
+    pytest.importorskip("harsim_opt.posture")
+    from harsim_opt.study.templates import render_study
+
+    text = render_study("support-placement") + textwrap.dedent("""\
+        [variables.reach]
+        values = ["one", "two"]
+        [[variables.reach.when.two.task.targets]]
+        landmark = "grip_r"
+        position = [0.5, -0.15, 1.0]
+        """)
+    with pytest.raises(InputError) as info:
+        load_study(write(tmp_path, text))
+    exc = info.value
+    assert (exc.field, exc.value) == ("scenario.task.targets[1].landmark", "grip_r")
+    assert "already given by entry 0" in exc.allowed and "reach = 'two'" in exc.allowed
 
 
 def test_toml_syntax_error_has_line(tmp_path):
