@@ -59,6 +59,7 @@ from .body.skeleton import DOF_INDEX, LEVELS
 from .constants import GRAVITY
 from .errors import InputError, PostureWarning
 from .loads.model import PointLoad, Support
+from .locate import KeyLocator
 from .names import SEGMENTS
 from .pressure import MODELS
 
@@ -104,8 +105,6 @@ class _Reader:
         self.source, self.text = source, text
 
     def line(self, dotted: str) -> int | None:
-        from .study.locate import KeyLocator
-
         return KeyLocator(self.text).line(dotted)
 
     def fail(self, dotted: str, value, allowed: str):

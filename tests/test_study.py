@@ -12,8 +12,8 @@ import textwrap
 import pytest
 
 from harsim_opt.errors import InputError
+from harsim_opt.locate import KeyLocator
 from harsim_opt.study import default_population, expr, load_study, parse_person
-from harsim_opt.study.locate import KeyLocator
 from harsim_opt.study.spec import deep_merge
 
 #: Test-only template: explicit angles computed from the table height and the person's

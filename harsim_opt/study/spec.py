@@ -80,7 +80,7 @@ merge key by key, arrays of tables (``[[...support]]``, ``[[...load]]``) are app
 any other value is replaced.
 
 Every error is an :class:`~harsim_opt.errors.InputError` naming the file, the field with
-its line (found in the text, see :mod:`harsim_opt.study.locate`), the value and what is
+its line (found in the text, see :mod:`harsim_opt.locate`), the value and what is
 allowed.
 """
 
@@ -102,10 +102,10 @@ from ..anthropometry import AGE_GROUPS, Subject, dimensions, normalise_sex
 from ..constants import NIOSH_COMPRESSION_DESIGN
 from ..errors import HarsimError, InputError
 from ..evaluate import DISC_LEVELS
+from ..locate import KeyLocator
 from ..names import ARM_JOINTS, JOINTS, LEG_JOINTS, LEVELS
 from ..scenario import read_text
 from . import expr
-from .locate import KeyLocator
 
 TOP_KEYS = ("study", "population", "scenario", "variables", "objective", "constraint",
             "method", "reduced")
