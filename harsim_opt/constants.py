@@ -22,9 +22,9 @@ RELAX_MAX_ROTATION = 0.0085
 #: (McGill SM, Norman RW, J Biomech 1985;18(12):877-885, as cited by the seed paper, sec. 7).
 DYNAMIC_FACTOR = 1.2
 
-#: NIOSH back compression limits, N (Waters et al. 1993): design and upper limit.
+#: NIOSH back compression design limit, N (Waters et al. 1993): the default of a study's
+#: ``max_compression`` constraint.
 NIOSH_COMPRESSION_DESIGN = 3400.0
-NIOSH_COMPRESSION_UPPER = 6400.0
 
 #: A design whose peak IDP is within this fraction of a person's best counts as near-best
 #: in study reports: differences this small are below what the model resolves (its

@@ -36,11 +36,6 @@ class InputError(HarsimError, ValueError):
             where = f"{self.source}" + (f", line {self.line}" if self.line else "") + ": "
         return f"{where}{self.field} = {self.value!r}: {self.allowed}"
 
-    def located(self, source: str, line: int | None = None) -> InputError:
-        """A copy of this error that names the file (and line) it came from."""
-        return InputError(self.field, self.value, self.allowed, source=source,
-                          line=line if line is not None else self.line)
-
 
 class StructureError(HarsimError):
     """The structure cannot carry its loads (no clamp, a mechanism, a singular system)."""

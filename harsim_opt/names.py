@@ -18,7 +18,8 @@ VERTEBRAE: tuple[str, ...] = (
 #: The 25 spinal levels (FEM nodes), from the sacrum upwards: the 24 intervertebral
 #: joints L5/S1 ... C1/C2 and the head joint C0/C1.
 LEVELS: tuple[str, ...] = tuple(
-    f"{upper}/{lower}" for upper, lower in zip(VERTEBRAE + ("C0",), ("S1",) + VERTEBRAE)
+    f"{upper}/{lower}"
+    for upper, lower in zip(VERTEBRAE + ("C0",), ("S1",) + VERTEBRAE, strict=True)
 )
 
 #: Spinal zones and the vertebrae whose lower joint belongs to each: the lumbar zone

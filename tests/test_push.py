@@ -213,7 +213,7 @@ def test_the_clarabel_program_matches_its_cvxpy_reference(seed):
     rng = np.random.default_rng(seed)
     K = len(DISC_LEVELS)
     sizes, mus = [3, 1, 3, 1, 1, 1, 1], [0.5, 0.0, 0.4, 0.0, 0.0, 0.0, 0.0]
-    contacts = tuple((int(i), mu) for i, mu in zip(np.cumsum([0] + sizes)[:-1], mus))
+    contacts = tuple((int(i), mu) for i, mu in zip(np.cumsum([0] + sizes)[:-1], mus, strict=True))
     R, B = 4, 7
     held0 = np.zeros(R + B)
     for i, mu in contacts:  # a strictly feasible point makes the program feasible

@@ -3,6 +3,7 @@ bands, and the study report a designer reads."""
 
 from __future__ import annotations
 
+import html
 import re
 import textwrap
 
@@ -140,7 +141,13 @@ def test_study_report_reads_for_a_designer(result, tmp_path):
     for heading in ("Per person", "Sensitivity", "Failures and warnings"):
         assert f"<h2>{heading}</h2>" in page
     assert "peak IDP (MPa)" in page and "(cm)" in page
-    assert "range of motion" in page or "strict" in page  # failures are shown
+    fails, warns = result.failures(), result.warning_summary()
+    if len(fails):  # failures are listed with their reasons
+        assert "Evaluations that failed, by reason" in page
+        assert html.escape(str(fails.reason.iloc[0]))[:60] in page
+    else:
+        assert "No evaluation failed." in page
+    assert ("Warnings (range of motion, balance), by count." in page) == bool(len(warns))
     path = tmp_path / "r.html"
     write_study_report(result, path)
     assert path.stat().st_size > 1e6 and path.read_text().startswith("<!DOCTYPE html>")

@@ -102,7 +102,8 @@ def test_optimum_agrees_with_dense_sweep_1d(dense_1d, optimum_1d):
     assert optimum_1d.best is not None and dense_1d.best is not None
     assert abs(optimum_1d.best["table_height"] - dense_1d.best["table_height"]) <= step
     assert optimum_1d.best["objective_MPa"] <= dense_1d.best["objective_MPa"] + 1e-9
-    for o, d in zip(optimum_1d.per_person, dense_1d.per_person):
+    assert len(optimum_1d.per_person) == len(dense_1d.per_person) > 0
+    for o, d in zip(optimum_1d.per_person, dense_1d.per_person, strict=True):
         assert o["label"] == d["label"]
         assert abs(o["best"]["table_height"] - d["best"]["table_height"]) <= step, o["label"]
         assert o["objective_MPa"] <= d["objective_MPa"] + 1e-9

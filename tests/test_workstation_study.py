@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 from harsim_opt.study import load_study, run_study
@@ -26,9 +27,9 @@ def test_best_height_rises_with_stature(tmp_path, capsys):
     heights = [p["best"]["table_height"] for p in people]
     with capsys.disabled():
         print("\nbest table heights by stature:",
-              [(p["label"], round(h, 3)) for p, h in zip(people, heights)])
+              [(p["label"], round(h, 3)) for p, h in zip(people, heights, strict=True)])
     assert len(people) == 3
     v = result.study.variable("table_height")
     step = result.study.method.xatol * v.span
     assert all(v.lower + step < h < v.upper - step for h in heights)  # none on a bound
-    assert all(a <= b + 1e-9 for a, b in zip(heights, heights[1:]))
+    assert all(a <= b + 1e-9 for a, b in itertools.pairwise(heights))

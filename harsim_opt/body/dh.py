@@ -181,7 +181,7 @@ def build_tree(joints: list[JointAxis], n_dof: int) -> DHTree:
         place(root, -1)
         emit(root)
 
-    arr = list(zip(*rows))
+    arr = list(zip(*rows, strict=True))
     parent = np.array(arr[0], int)
     return DHTree(
         parent=parent, theta=np.array(arr[1]), d=np.array(arr[2]),

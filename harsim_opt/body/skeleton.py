@@ -89,11 +89,6 @@ class Skeleton:
         """Distance from each segment's proximal joint to its distal end, m (44,)."""
         return np.linalg.norm(self.segment_tip_local, axis=1)
 
-    def segment_frames(self, q: np.ndarray) -> np.ndarray:
-        """World frames of all segments ``(n, 44, 4, 4)`` for postures ``q (n, N_DOF)``."""
-        frames = forward(self.tree, q)
-        return frames[:, self.segment_row] @ self.segment_offset
-
 
 def _ry(angle: float) -> np.ndarray:
     """Rotation about the y axis (positive tilts z towards x), 3x3."""
@@ -116,21 +111,21 @@ def _joint_axes(points: dict, arm_rot: np.ndarray, leg_rot: np.ndarray) -> list[
 
     origin = np.zeros(3)
     j = -1
-    for name, axis in zip(BASE_DOFS[:3], (_X, _Y, _Z)):
+    for name, axis in zip(BASE_DOFS[:3], (_X, _Y, _Z), strict=True):
         j = add(name, j, origin, axis, prismatic=True)
-    for name, axis in zip(BASE_DOFS[3:], (_Z, _Y, _X)):
+    for name, axis in zip(BASE_DOFS[3:], (_Z, _Y, _X), strict=True):
         j = add(name, j, origin, axis)
     pelvis = j
 
     last = pelvis
     spine_last = {}
     for k, level in enumerate(LEVELS):
-        for ax, axis in zip(SPINE_AXES, (_Y, _X, _Z)):
+        for ax, axis in zip(SPINE_AXES, (_Y, _X, _Z), strict=True):
             last = add(f"{level}_{ax}", last, points["spine"][k], axis)
         spine_last[k] = last
 
     t2 = spine_last[VERTEBRAE.index("T2")]
-    for side, s in zip(SIDES, (1.0, -1.0)):
+    for side, s in zip(SIDES, (1.0, -1.0), strict=True):
         arm = [
             ("sternoclavicular_elevation", "sc", s * _X),
             ("sternoclavicular_protraction", "sc", -s * _Z),
@@ -143,7 +138,7 @@ def _joint_axes(points: dict, arm_rot: np.ndarray, leg_rot: np.ndarray) -> list[
         last = t2
         for dof, where, axis in arm:
             last = add(f"{dof}_{side}", last, points[f"{where}_{side}"], arm_rot @ axis)
-    for side, s in zip(SIDES, (1.0, -1.0)):
+    for side, s in zip(SIDES, (1.0, -1.0), strict=True):
         leg = [
             ("hip_flexion", "hip", -_Y), ("hip_abduction", "hip", s * _X),
             ("hip_rotation", "hip", -s * _Z), ("knee_flexion", "knee", _Y),
@@ -225,7 +220,7 @@ def build_skeleton(subject: Subject) -> Skeleton:
     anchor = spine[_T2 + 1]  # the T1/T2 level, top of T2
     anat: dict[str, np.ndarray] = {}
     hip_half = 0.5 * P.HIP_CENTRES_OVER_HIP_BREADTH * dims.hip_breadth
-    for side, s in zip(SIDES, (1.0, -1.0)):
+    for side, s in zip(SIDES, (1.0, -1.0), strict=True):
         sc = H * np.array([P.STERNOCLAVICULAR_ANTERIOR, s * P.STERNOCLAVICULAR_LATERAL,
                            -P.STERNOCLAVICULAR_BELOW_T1T2])
         ac = np.array([sc[0] - P.ACROMION_POSTERIOR * H, s * dims.biacromial_breadth / 2,

@@ -282,6 +282,9 @@ class TaskProblem:
         return np.clip(znew, lo, hi)
 
     def state(self, z: np.ndarray) -> IterateState:
+        """Kinematics at the reduced posture ``z``: frames, the task's body points (m) and
+        their Jacobians by ``z``, and the centre of mass (with a held object's) and its
+        Jacobian, for one linearisation."""
         S, kin = self.rmap.S, self.kin
         q = self.rmap.posture(z)
         ks = kin.state(q)

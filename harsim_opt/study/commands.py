@@ -31,11 +31,10 @@ EXIT_OK, EXIT_NO_DESIGN, EXIT_INTERRUPTED = 0, 1, 130
 # --------------------------------------------------------------------------- run
 
 
-def _add_run_options(p: argparse.ArgumentParser, *, with_out: bool = True) -> None:
-    if with_out:
-        p.add_argument("--out", metavar="HTML",
-                       help="report file (default reports/<study name>.html); the CSV and "
-                            "Parquet tables are written beside it")
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", metavar="HTML",
+                   help="report file (default reports/<study name>.html); the CSV and "
+                        "Parquet tables are written beside it")
     p.add_argument("--json", action="store_true",
                    help="print the results as JSON (best, per_person, sensitivity, ...)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")

@@ -76,7 +76,7 @@ def _outcome(study, ev, i: int, warnings: list) -> dict:
     row = {"objective_MPa": float(np.max(idp[objective_idx])),
            "peak_idp_MPa": float(idp[peak_at]), "peak_level": LEVELS[peak_at],
            "failed": False, "reason": ""}
-    row.update({f"idp_{lv}_MPa": float(x) for lv, x in zip(LEVELS, idp)})
+    row.update({f"idp_{lv}_MPa": float(x) for lv, x in zip(LEVELS, idp, strict=True)})
     texts = [str(w) for w in warnings]
     violations = []
     for k, c in enumerate(study.constraints):
@@ -216,7 +216,7 @@ def _evaluate_group(study, sk, members, rows, scenario_posture) -> None:
         if len(ok) == 1:
             rows[ok[0]].update(_failed(_reason(exc)))
             return
-        for q, i in zip(qs, ok):
+        for q, i in zip(qs, ok, strict=True):
             try:
                 ev = run(q[None])
                 rows[i].update(_outcome(study, ev, 0, list(ev.warnings)))

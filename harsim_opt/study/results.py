@@ -173,7 +173,7 @@ def design_table(table: pd.DataFrame, study) -> pd.DataFrame:
         rec["n_infeasible"] = int((~g["feasible"].to_numpy(bool) & ~failed).sum())
         rec["worst_person"] = (str(g.index[int(np.nanargmax(own))])
                                if np.isfinite(own).any() else "")
-        rec.update({lbl: float(x) for lbl, x in zip(labels, own)})
+        rec.update({lbl: float(x) for lbl, x in zip(labels, own, strict=True)})
         records.append(rec)
     return pd.DataFrame(records, columns=out_cols)
 

@@ -71,7 +71,7 @@ _EXHAUSTIVE = 400
 
 def _combos(variables) -> list[dict]:
     cats = [v for v in variables if v.kind == "categorical"]
-    return [dict(zip([v.name for v in cats], c))
+    return [dict(zip([v.name for v in cats], c, strict=True))
             for c in itertools.product(*[v.values for v in cats])]
 
 
@@ -83,7 +83,7 @@ def sweep_designs(study) -> list[dict]:
         return [{n: {**fixed, **c}[n] for n in study.names} for c in _combos(study.variables)]
     if m.sampling == "grid":
         grids = [v.grid(m.points) for v in study.variables]
-        return [dict(zip(study.names, p)) for p in itertools.product(*grids)]
+        return [dict(zip(study.names, p, strict=True)) for p in itertools.product(*grids)]
     from scipy.stats import qmc
 
     nums = [v for v in study.variables if v.kind != "categorical"]
@@ -92,7 +92,8 @@ def sweep_designs(study) -> list[dict]:
         sampler = qmc.LatinHypercube(len(nums), **_seed_kw(qmc.LatinHypercube, m.seed))
         u = sampler.random(m.samples)
         for row in u:
-            samples.append({v.name: v.clip(v.lower + x * v.span) for v, x in zip(nums, row)})
+            samples.append({v.name: v.clip(v.lower + x * v.span)
+                            for v, x in zip(nums, row, strict=True)})
     else:
         samples = [{}]
     out = []
@@ -183,7 +184,7 @@ def _search(prob: _Problem, study, fixed: dict) -> dict:
     nums = [v for v in study.variables if v.kind != "categorical"]
 
     def design(x) -> dict:
-        d = {**fixed, **{v.name: v.clip(xi) for v, xi in zip(nums, np.atleast_1d(x))}}
+        d = {**fixed, **{v.name: v.clip(xi) for v, xi in zip(nums, np.atleast_1d(x), strict=True)}}
         return {n: d[n] for n in study.names}
 
     start = prob.nfev
