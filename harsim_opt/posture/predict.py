@@ -430,16 +430,14 @@ class PosturePredictor:
                     continue
                 last = size
                 merit_new = watchdog_merit(terms, nu)
-                lam = (min(4.0 * lam, s.lm_max) if merit_new > merit * (1 + 1e-12) + 1e-300
-                       else max(0.5 * lam, s.lm_min))
+                lam = _damping(lam, _worse(merit_new, merit), s)
                 merit = merit_new
                 continue
             terms = prob.terms(z, st)
             shifted = 0.0
-            if (not seed and size >= s.shift_step
-                    and watchdog_merit(terms, nu) > merit * (1 + 1e-12) + 1e-300):
+            if not seed and size >= s.shift_step and _worse(watchdog_merit(terms, nu), merit):
                 z, st, terms = back  # a large step that made things worse: retried from
-                lam = min(4.0 * lam, s.lm_max)  # where it started, damped more
+                lam = _damping(lam, True, s)  # where it started, damped more
                 continue
             if size < s.shift_step and prob.near(terms):
                 shifted = prob.update_shifts(terms)
@@ -449,11 +447,10 @@ class PosturePredictor:
             if size < s.step_tolerance and shifted <= s.shift_tolerance:
                 status, converged = "converged", True
                 break
-            if shifted:  # the merits before and after a shift are not comparable: a
-                lam = max(0.5 * lam, s.lm_min)  # small step near the solution is accepted
-            else:  # watchdog: damp more after a step that made things worse
-                lam = (min(4.0 * lam, s.lm_max) if merit_new > merit * (1 + 1e-12) + 1e-300
-                       else max(0.5 * lam, s.lm_min))
+            # watchdog: damp more after a step that made things worse; the merits before
+            # and after a shift are not comparable: a small step near the solution is
+            # accepted
+            lam = _damping(lam, not shifted and _worse(merit_new, merit), s)
             merit = merit_new
         multipliers = y if exact else prob.shifts
         rep = diagnostics(prob, z, st)
@@ -483,6 +480,18 @@ class PosturePredictor:
             strategy=prob.res.strategy.name if prob.res.strategy else None,
             notes=notes, multipliers={k: v.copy() for k, v in multipliers.items()},
             merit=prob.merit(z, st))
+
+
+
+def _worse(merit_new: float, merit: float) -> bool:
+    """Whether a step raised the watchdog's merit (beyond rounding)."""
+    return merit_new > merit * (1 + 1e-12) + 1e-300
+
+
+def _damping(lam: float, worse_step: bool, s: Settings) -> float:
+    """Levenberg-Marquardt damping after a step: four times more after one that made
+    things worse, half as much otherwise, within ``[lm_min, lm_max]``."""
+    return min(4.0 * lam, s.lm_max) if worse_step else max(0.5 * lam, s.lm_min)
 
 
 def predict_posture(skeleton: Skeleton, task: Task, workplace: Workplace | None = None, *,
