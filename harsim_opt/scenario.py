@@ -8,6 +8,8 @@ Layout (units are in the key names; angles in degrees, lengths in m, forces in N
     stature_m = 1.68
     mass_kg = 70
     age_group = "40-49"
+    segment_lengths_m = { thigh = 0.45 }  # own lengths (optional; see Subject)
+    scale_vertebrae = false               # vertebral sections scaled with stature
     [posture]
     base = "standing"   # standing | sitting | sitting_erect (neutral alignment)
     spread = "equal"    # how zone angles are spread over a zone's joints: equal | rom
@@ -59,14 +61,12 @@ from .body.skeleton import DOF_INDEX, LEVELS
 from .constants import GRAVITY
 from .errors import InputError, PostureWarning
 from .loads.model import PointLoad, Support
-from .locate import KeyLocator
 from .names import SEGMENTS
 from .pressure import MODELS
+from .reader import Reader, subject_from_table
 
 _TOP = {"title", "description", "subject", "posture", "load", "support", "options", "task",
         "workplace", "validation"}
-_SUBJECT = {"sex", "stature_m", "mass_kg", "age_group", "stature_percentile",
-            "mass_percentile", "segment_lengths_m", "scale_vertebrae"}
 _POSTURE = {"base", "spread", "spine_deg", "head_deg", "joints_deg", "arm_elevation_deg",
             "arm_elevation_plane", "seat_height_m", "ground", "pelvis_tilt_deg"}
 _LOAD = {"segment", "point", "point_m", "force_N", "moment_Nm", "mass_kg", "label"}
@@ -98,35 +98,8 @@ class Scenario:
     text: str = ""
 
 
-class _Reader:
-    """Field access with errors that name the file, the dotted field and its line."""
-
-    def __init__(self, source: str, text: str):
-        self.source, self.text = source, text
-
-    def line(self, dotted: str) -> int | None:
-        return KeyLocator(self.text).line(dotted)
-
-    def fail(self, dotted: str, value, allowed: str):
-        raise InputError(dotted, value, allowed, source=self.source, line=self.line(dotted))
-
-    def keys(self, table: dict, allowed: set, where: str):
-        for k in table:
-            if k not in allowed:
-                self.fail(f"{where}.{k}" if where else k, table[k],
-                          f"unknown key; allowed: {', '.join(sorted(allowed))}")
-
-    def number(self, table, key, where, *, default=None, positive=False):
-        if key not in table:
-            if default is None:
-                self.fail(f"{where}.{key}", None, "is required")
-            return default
-        v = table[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-            self.fail(f"{where}.{key}", v, "must be a number")
-        if positive and v <= 0:
-            self.fail(f"{where}.{key}", v, "must be > 0")
-        return float(v)
+class _Reader(Reader):
+    """A scenario file's fields; adds 3-vectors to the shared :class:`Reader`."""
 
     def vector(self, table, key, where, *, length=3, default=None, limit=None):
         if key not in table:
@@ -141,28 +114,6 @@ class _Reader:
         if limit is not None and max(abs(float(x)) for x in v) > limit:
             self.fail(f"{where}.{key}", v, f"must lie within +-{limit:g} (a sanity bound)")
         return np.asarray(v, float)
-
-    def choice(self, table, key, where, options, default):
-        v = table.get(key, default)
-        if v not in options:
-            self.fail(f"{where}.{key}", v, f"must be one of {', '.join(map(str, options))}")
-        return v
-
-    def boolean(self, table, key, where, default):
-        v = table.get(key, default)
-        if not isinstance(v, bool):
-            self.fail(f"{where}.{key}", v, "must be true or false")
-        return v
-
-    def table(self, data, key, where="", *, required=False):
-        v = data.get(key, None)
-        if v is None:
-            if required:
-                self.fail(f"{where}{key}", None, "is required (a table)")
-            return {}
-        if not isinstance(v, dict):
-            self.fail(f"{where}{key}", v, "must be a table")
-        return v
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -207,7 +158,7 @@ def scenario_from_dict(data: dict, r: _Reader | None = None) -> Scenario:
     if "posture" in data and "task" in data:
         r.fail("posture", data["posture"], "give either [posture] (explicit angles) or "
                "[task] (the posture is predicted), not both")
-    subject = _subject(r, r.table(data, "subject", required=True))
+    subject = subject_from_table(r, r.table(data, "subject", required=True), "subject")
     posture = r.table(data, "posture")
     r.keys(posture, _POSTURE, "posture")
     _check_posture(r, posture)
@@ -246,33 +197,6 @@ def _list(r: _Reader, data: dict, key: str) -> list:
     if not isinstance(v, list) or not all(isinstance(x, dict) for x in v):
         r.fail(key, v, f"must be an array of tables ([[{key}]])")
     return v
-
-
-def _subject(r: _Reader, t: dict) -> Subject:
-    r.keys(t, _SUBJECT, "subject")
-    both = [k for k in ("stature_m", "mass_kg") if k in t] and [
-        k for k in ("stature_percentile", "mass_percentile") if k in t]
-    if both:
-        r.fail(f"subject.{both[0]}", t[both[0]], "give measurements (stature_m, mass_kg) or "
-                                                 "percentiles, not both")
-    try:
-        if "stature_m" in t or "mass_kg" in t:
-            return Subject(t.get("sex"), r.number(t, "stature_m", "subject"),
-                           r.number(t, "mass_kg", "subject"),
-                           age_group=t.get("age_group", "20+"),
-                           segment_lengths=t.get("segment_lengths_m"),
-                           scale_vertebrae=t.get("scale_vertebrae", False))
-        return Subject.from_percentiles(
-            t.get("sex"), r.number(t, "stature_percentile", "subject", default=50.0),
-            r.number(t, "mass_percentile", "subject", default=50.0),
-            t.get("age_group", "20+"), segment_lengths=t.get("segment_lengths_m"),
-            scale_vertebrae=t.get("scale_vertebrae", False))
-    except InputError as exc:
-        if exc.source:
-            raise
-        field_name = exc.field if exc.field.startswith("subject") else f"subject.{exc.field}"
-        raise InputError(field_name, exc.value, exc.allowed, source=r.source,
-                         line=r.line(field_name)) from None
 
 
 def _check_posture(r: _Reader, t: dict) -> None:

@@ -124,6 +124,9 @@ SUBJECT = "[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n"
     (SUBJECT + "[[support]]\n"
      "segment = 'hand_l'\nkind = 'rigid'\ndirection = [0, 0, 1]\nmoments = 5\n",
      ["support[0].moments = 5", "list of 3-vectors", "line 9"]),
+    ("[subject]\nsex = 'male'\n", ["subject.stature_percentile", "is required", "line 1"]),
+    (SUBJECT + "segment_lengths_m = { thigh = -1 }\n",
+     ["subject.segment_lengths_m.thigh", "positive finite length", "line 5"]),
     (SUBJECT + "stature_percentile = 5\n",
      ["subject.stature_percentile", "not both", "line 5"]),
     (SUBJECT + "[task]\nstance = 'standing'\n"

@@ -119,6 +119,31 @@ def test_population_grid_and_people(tmp_path):
     assert s.population[-1].stature_m == 1.80 and s.population[-1].sex == "male"
 
 
+def test_study_person_takes_the_keys_of_a_scenario_subject(tmp_path):
+    """[[population.person]] is read like a scenario's [subject] (one shared function):
+    own segment lengths and vertebra scaling reach the person's body."""
+    from harsim_opt.scenario import parse_scenario
+
+    text = GOOD.replace('people = ["female P5", "male P95"]', textwrap.dedent("""\
+        [[population.person]]
+        label = "long thighs"
+        sex = "male"
+        stature_m = 1.80
+        mass_kg = 85
+        segment_lengths_m = { thigh = 0.50 }
+        [[population.person]]
+        sex = "female"
+        stature_percentile = 50
+        scale_vertebrae = true"""))
+    long_thighs, scaled = load_study(write(tmp_path, text)).population
+    assert dict(long_thighs.body.segment_lengths) == {"thigh": 0.5}
+    assert long_thighs.references()["person.thigh"] == 0.5
+    assert scaled.label == "female P50" and scaled.body.scale_vertebrae
+    scenario = parse_scenario("[subject]\nsex = 'female'\nstature_percentile = 50\n"
+                              "scale_vertebrae = true\n")
+    assert scenario.subject == scaled.body
+
+
 def test_parse_person_labels():
     p = parse_person("woman P5")
     assert (p.sex, p.stature_percentile, p.mass_percentile, p.label) == (
@@ -271,6 +296,22 @@ BAD = [
         'people = ["female P5", "male P95"]', '[[population.person]]\nsex = "male"\n'
         'stature_m = 1.7\nmass_kg = 70\nstature_percentile = 50'),
      "population.person[0].stature_percentile", 10, "not both"),
+    ("person's own length unknown", GOOD.replace(
+        'people = ["female P5", "male P95"]', '[[population.person]]\nsex = "male"\n'
+        'stature_percentile = 50\nsegment_lengths_m = { wing = 0.3 }'),
+     "population.person[0].segment_lengths_m", 9, "unknown length name"),
+    ("person's own length negative", GOOD.replace(
+        'people = ["female P5", "male P95"]', '[[population.person]]\nsex = "male"\n'
+        'stature_percentile = 50\nsegment_lengths_m = { thigh = -0.3 }'),
+     "population.person[0].segment_lengths_m.thigh", 9, "positive finite length"),
+    ("person's scaling not a flag", GOOD.replace(
+        'people = ["female P5", "male P95"]', '[[population.person]]\nsex = "male"\n'
+        'stature_percentile = 50\nscale_vertebrae = 1'),
+     "population.person[0].scale_vertebrae", 9, "must be true or false"),
+    ("person without stature", GOOD.replace(
+        'people = ["female P5", "male P95"]', '[[population.person]]\nsex = "male"\n'
+        'mass_percentile = 50'),
+     "population.person[0].stature_percentile", 6, "is required"),
     ("level without a disc", GOOD + '[objective]\nlevels = ["C1/C2"]\n',
      "objective.levels", 27, "has no intervertebral disc"),
     ("expression nested too deeply", GOOD.replace("${table_height}",

@@ -13,11 +13,12 @@ Layout (SI units; keys carry their unit where it is not obvious)::
     mass_percentiles = [50]              # or "same": mass at the stature percentile
     age_groups = ["20+"]                 # NHANES age groups
     people = ["male P50 mass P75"]       # or named people (instead of, or beside, a grid)
-    [[population.person]]                # or own measurements
-    label = "operator A"
+    [[population.person]]                # or own measurements (the keys of a
+    label = "operator A"                 # scenario's [subject], and a label)
     sex = "male"
     stature_m = 1.80
     mass_kg = 85
+    segment_lengths_m = { thigh = 0.47 } # optional own lengths
 
     [scenario]                           # a scenario file's layout (harsim_opt.scenario,
     [scenario.task]                      # harsim_opt.task_file) nested under "scenario";
@@ -102,8 +103,8 @@ from ..anthropometry import AGE_GROUPS, Subject, dimensions, normalise_sex
 from ..constants import NIOSH_COMPRESSION_DESIGN
 from ..errors import HarsimError, InputError
 from ..evaluate import DISC_LEVELS
-from ..locate import KeyLocator
 from ..names import ARM_JOINTS, JOINTS, LEG_JOINTS, LEVELS
+from ..reader import Reader, subject_from_table
 from ..scenario import read_text
 from . import expr
 
@@ -112,8 +113,6 @@ TOP_KEYS = ("study", "population", "scenario", "variables", "objective", "constr
 STUDY_KEYS = ("name", "description")
 POPULATION_KEYS = ("sexes", "stature_percentiles", "mass_percentiles", "age_groups", "people",
                    "person")
-PERSON_KEYS = ("label", "sex", "stature_m", "mass_kg", "age_group", "stature_percentile",
-               "mass_percentile")
 VARIABLE_KEYS = ("type", "min", "max", "unit", "label", "points", "step", "values", "value",
                  "when", "role", "work", "description")
 VARIABLE_TYPES = ("continuous", "integer", "categorical")
@@ -228,13 +227,21 @@ class Person:
         age group where it is not 20+.
         """
         s = Subject.from_percentiles(sex, stature_percentile, mass_percentile, age_group)
-        if label is None:
-            label = f"{s.sex} P{s.stature_percentile:g}"
-            if s.mass_percentile not in (50.0, s.stature_percentile):
-                label += f" mass P{s.mass_percentile:g}"
-            if s.age_group != "20+":
-                label += f" {s.age_group}"
-        return cls(label, s)
+        return cls(person_label(s) if label is None else label, s)
+
+
+def person_label(s: Subject) -> str:
+    """The default label of a person: for one of the population, the sex and stature
+    percentile (``'female P5'``), then the mass percentile where it is neither 50 nor the
+    stature percentile, and the age group where it is not 20+; else ``Subject.label``."""
+    if s.stature_percentile is None:
+        return s.label
+    label = f"{s.sex} P{s.stature_percentile:g}"
+    if s.mass_percentile not in (50.0, s.stature_percentile):
+        label += f" mass P{s.mass_percentile:g}"
+    if s.age_group != "20+":
+        label += f" {s.age_group}"
+    return label
 
 
 def parse_person(text: str, field_name: str = "person") -> Person:
@@ -575,65 +582,13 @@ def _walk_refs(node, where: str, out: list):
 # --------------------------------------------------------------------------- reader
 
 
-class _Reader:
-    """Typed field access with errors that name the file, the field and its line."""
-
-    def __init__(self, source: str, text: str):
-        self.source = source
-        self.locator = KeyLocator(text)
-
-    def fail(self, field_name: str, value, allowed: str):
-        raise InputError(field_name, value, allowed, source=self.source,
-                         line=self.locator.line(field_name))
-
-    def keys(self, table: Mapping, allowed: Sequence[str], where: str):
-        for k in table:
-            if k not in allowed:
-                self.fail(f"{where}.{k}" if where else k, table[k],
-                          f"unknown key; allowed: {', '.join(allowed)}")
-
-    def table(self, data: Mapping, key: str, where: str = "") -> dict:
-        v = data.get(key, {})
-        if not isinstance(v, dict):
-            self.fail(f"{where}{key}", v, f"must be a table ([{where}{key}])")
-        return v
+class _Reader(Reader):
+    """A study file's fields; adds strings, lists and spinal levels to :class:`Reader`."""
 
     def string(self, t: Mapping, key: str, where: str, default: str | None = None) -> str:
         v = t.get(key, default)
         if not isinstance(v, str):
             self.fail(f"{where}.{key}", v, "must be a string")
-        return v
-
-    def choice(self, t: Mapping, key: str, where: str, options: Sequence, default):
-        v = t.get(key, default)
-        if v not in options:
-            self.fail(f"{where}.{key}", v, f"must be one of {', '.join(map(str, options))}")
-        return v
-
-    def number(self, t: Mapping, key: str, where: str, *, default=None, positive=False,
-               integer=False, minimum=None, maximum=None):
-        if key not in t:
-            if default is None:
-                self.fail(f"{where}.{key}", None, "is required")
-            return default
-        v = t[key]
-        ok = (not isinstance(v, bool) and isinstance(v, (int, float))
-              and math.isfinite(v) and (not integer or float(v).is_integer()))
-        if not ok:
-            self.fail(f"{where}.{key}", v, "must be a whole number" if integer
-                      else "must be a number")
-        if positive and v <= 0:
-            self.fail(f"{where}.{key}", v, "must be > 0")
-        if minimum is not None and v < minimum:
-            self.fail(f"{where}.{key}", v, f"must be >= {minimum:g}")
-        if maximum is not None and v > maximum:
-            self.fail(f"{where}.{key}", v, f"must be <= {maximum:g}")
-        return int(v) if integer else float(v)
-
-    def boolean(self, t: Mapping, key: str, where: str, default: bool) -> bool:
-        v = t.get(key, default)
-        if not isinstance(v, bool):
-            self.fail(f"{where}.{key}", v, "must be true or false")
         return v
 
     def number_list(self, t: Mapping, key: str, where: str, default) -> list[float]:
@@ -778,28 +733,8 @@ def _population(r: _Reader, data: Mapping) -> tuple[tuple[Person, ...], str]:
         r.fail(f"{w}.person", persons, "must be an array of tables ([[population.person]])")
     for i, p in enumerate(persons):
         where = f"{w}.person[{i}]"
-        r.keys(p, PERSON_KEYS, where)
-        both = [k for k in ("stature_m", "mass_kg") if k in p] and [
-            k for k in ("stature_percentile", "mass_percentile") if k in p]
-        if both:
-            r.fail(f"{where}.{both[0]}", p[both[0]], "give measurements (stature_m, mass_kg) "
-                                                     "or percentiles, not both")
-        try:
-            if "stature_m" in p or "mass_kg" in p:
-                s = Subject(p.get("sex"), r.number(p, "stature_m", where),
-                            r.number(p, "mass_kg", where), age_group=p.get("age_group", "20+"))
-                person = Person(r.string(p, "label", where, s.label), s)
-            else:
-                person = Person.from_percentiles(
-                    p.get("sex"), r.number(p, "stature_percentile", where),
-                    r.number(p, "mass_percentile", where, default=50.0),
-                    p.get("age_group", "20+"),
-                    r.string(p, "label", where) if "label" in p else None)
-        except InputError as exc:
-            if exc.source:
-                raise
-            r.fail(f"{where}.{exc.field}", exc.value, exc.allowed)
-        people.append(person)
+        body = subject_from_table(r, p, where, extra=("label",))
+        people.append(Person(r.string(p, "label", where, person_label(body)), body))
     if persons:
         notes.append("people given by their own measurements")
     if not people:
