@@ -260,7 +260,7 @@ def _landmark_segments() -> dict[str, str]:
 #: File keys of the load and support fields whose names differ from the model's.
 _FILE_KEYS = {"force": ("force_N", "mass_kg"), "moment": ("moment_Nm",),
               "directions": ("direction", "directions"), "stiffness": ("stiffness_N_per_m",),
-              "gap": ("gap_m",)}
+              "gap": ("gap_m",), "max_force": ("max_force_N",)}
 
 
 def _wrap(r: _Reader, t: dict, where: str, make):

@@ -116,7 +116,7 @@ SUBJECT = "[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n"
      ["support[0].push", "only a contact can be a push"]),
     (SUBJECT + "[[support]]\n"
      "segment = 'hand_l'\nkind = 'contact'\ndirection = [0, 0, 1]\nmax_force_N = 100\n",
-     ["support[0].max_force", "only a push has a maximum force"]),
+     ["support[0].max_force_N = 100", "only a push has a maximum force", "line 9"]),
     (SUBJECT + "[workplace.table]\n"
      "kind = 'table'\nheight = 0.8\n[task]\nstance = 'standing'\n[[task.rests]]\n"
      "part = 'grip_r'\nsurface = 'table.top'\npush = 1\n",

@@ -249,6 +249,29 @@ def test_a_capped_push_presses_at_most_its_cap():
         Rest("grip_r", "table.top", push=True, max_force=-5.0)
 
 
+@pytest.mark.parametrize("options, name, allowed", [
+    ({"friction": -0.5}, "friction", "friction coefficient >= 0"),
+    ({"friction": "rough"}, "friction", "friction coefficient >= 0"),
+    ({"friction": True}, "friction", "friction coefficient >= 0"),
+    ({"push": True, "max_force": -5.0}, "max_force", "must be positive, N"),
+    ({"push": True, "max_force": "strong"}, "max_force", "must be positive, N"),
+    ({"max_force": 100.0}, "max_force", "only a push has a maximum force"),
+    ({"stiffness": 0.0}, "stiffness", "must be positive, N/m"),
+    ({"push": True, "stiffness": 1e4}, "push", "give it no stiffness"),
+    ({"push": "yes"}, "push", "must be true or false"),
+])
+def test_support_and_rest_refuse_bad_contact_options_alike(options, name, allowed):
+    """One validator: the same bad value gives the same message, field prefix aside."""
+    with pytest.raises(InputError) as support:
+        Support("hand_r", "contact", UP, **options)
+    with pytest.raises(InputError) as rest:
+        Rest("grip_r", "table.top", **options)
+    assert (support.value.field, rest.value.field) == (f"support.{name}", f"rest.{name}")
+    assert support.value.value == rest.value.value
+    assert support.value.allowed == rest.value.allowed
+    assert allowed in rest.value.allowed
+
+
 def test_the_example_push_relieves_the_peak_more_than_a_passive_hand():
     """studies/scenarios/reach_across_table_hand_push.toml, as written and with the
     hand resting passively: the pressing hand carries more and lowers the peak IDP."""

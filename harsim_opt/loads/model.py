@@ -13,6 +13,8 @@ axis ``(n, 3)`` so that one load can vary across a batch (a sweep over load dist
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,6 +61,34 @@ class PointLoad:
         object.__setattr__(self, "moment", _vector(self.moment, "load.moment"))
         if not isinstance(self.point, str):
             object.__setattr__(self, "point", _vector(self.point, "load.point"))
+
+
+def _finite(value) -> bool:
+    """A finite real number (not a bool)."""
+    return (isinstance(value, numbers.Real) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+def check_contact_options(prefix: str, stiffness, friction, push, max_force) -> None:
+    """The options a :class:`Support` and a posture ``Rest`` share, one rule each:
+    ``stiffness`` N/m (None or > 0), ``friction`` (a coefficient >= 0), ``push`` (a bool;
+    a push has no stiffness) and ``max_force`` N (None, or > 0 on a push). ``prefix``
+    (``'support'``, ``'rest'``) begins the field names of the errors."""
+    if stiffness is not None and not (_finite(stiffness) and stiffness > 0):
+        raise InputError(f"{prefix}.stiffness", stiffness, "must be positive, N/m")
+    if not (_finite(friction) and friction >= 0):
+        raise InputError(f"{prefix}.friction", friction,
+                         "must be a friction coefficient >= 0 (0: frictionless)")
+    if not isinstance(push, bool | np.bool_):
+        raise InputError(f"{prefix}.push", push, "must be true or false")
+    if push and stiffness is not None:
+        raise InputError(f"{prefix}.push", push, "a push carries what the person chooses: "
+                                                 "give it no stiffness")
+    if max_force is not None and not (_finite(max_force) and max_force > 0):
+        raise InputError(f"{prefix}.max_force", max_force, "must be positive, N")
+    if max_force is not None and not push:
+        raise InputError(f"{prefix}.max_force", max_force, "only a push has a maximum "
+                         "force (set push = true, or leave it out)")
 
 
 @dataclass(frozen=True)
@@ -118,9 +148,8 @@ class Support:
         if self.kind == "elastic" and not (self.stiffness and self.stiffness > 0):
             raise InputError("support.stiffness", self.stiffness,
                              "an elastic support needs a positive stiffness in N/m")
-        if self.stiffness is not None and not (np.isfinite(self.stiffness)
-                                               and self.stiffness > 0):
-            raise InputError("support.stiffness", self.stiffness, "must be positive, N/m")
+        check_contact_options("support", self.stiffness, self.friction, self.push,
+                              self.max_force)
         if not np.isfinite(self.gap) or self.gap < 0:
             raise InputError("support.gap", self.gap, "must be >= 0 m")
         if self.kind == "rigid" and self.stiffness is not None:
@@ -128,23 +157,13 @@ class Support:
                              "a rigid support has no stiffness (use kind elastic or contact)")
         if self.kind != "contact" and self.gap:
             raise InputError("support.gap", self.gap, "only a contact has a gap")
-        if not (np.isfinite(self.friction) and self.friction >= 0):
-            raise InputError("support.friction", self.friction,
-                             "must be a friction coefficient >= 0 (0: frictionless)")
         if self.kind != "contact" and self.friction:
             raise InputError("support.friction", self.friction, "only a contact has friction")
         if self.push and self.kind != "contact":
             raise InputError("support.push", self.push, "only a contact can be a push")
-        if self.push and (self.stiffness is not None or self.gap):
-            raise InputError("support.push", self.push,
-                             "a push carries what the person chooses: give it no stiffness "
-                             "or gap")
-        if self.max_force is not None and not self.push:
-            raise InputError("support.max_force", self.max_force, "only a push has a "
-                             "maximum force (set push = true, or leave it out)")
-        if self.max_force is not None and not (np.isfinite(self.max_force)
-                                               and self.max_force > 0):
-            raise InputError("support.max_force", self.max_force, "must be positive, N")
+        if self.push and self.gap:
+            raise InputError("support.push", self.push, "a push carries what the person "
+                                                        "chooses: give it no gap")
         object.__setattr__(self, "directions", d)
         object.__setattr__(self, "moments", m)
         if not isinstance(self.point, str):

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..loads.model import check_contact_options
 from ..names import SIDES
 
 STANCES = ("standing", "sitting")
@@ -134,21 +135,11 @@ class Rest:
         if not isinstance(self.surface, str) or self.surface.count(".") != 1:
             raise InputError("rest.surface", self.surface,
                              "must be a surface reference 'item.surface', e.g. 'table.top'")
-        if self.stiffness is not None and not (np.isfinite(self.stiffness)
-                                               and self.stiffness > 0):
-            raise InputError("rest.stiffness", self.stiffness, "must be positive, N/m")
-        if not (isinstance(self.friction, (int, float)) and np.isfinite(self.friction)
-                and self.friction >= 0):
-            raise InputError("rest.friction", self.friction,
-                             "must be a friction coefficient >= 0 (0: frictionless)")
-        if self.push and (not self.support or self.stiffness is not None):
-            raise InputError("rest.push", self.push, "a push is a support without stiffness: "
-                             "it needs support = true and no stiffness")
-        if self.max_force is not None and not (
-                self.push and isinstance(self.max_force, (int, float))
-                and np.isfinite(self.max_force) and self.max_force > 0):
-            raise InputError("rest.max_force", self.max_force,
-                             "must be a positive force in N, on a push (push = true)")
+        check_contact_options("rest", self.stiffness, self.friction, self.push,
+                              self.max_force)
+        if self.push and not self.support:
+            raise InputError("rest.push", self.push, "a push is a support: it needs "
+                                                     "support = true")
         if not self.label:
             object.__setattr__(self, "label", f"{self.part} on {self.surface}")
 
