@@ -31,9 +31,9 @@ def command(name: str, help: str):
 def _add_subject(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sex", required=True, help="female or male")
     p.add_argument("--stature-percentile", type=float, default=50.0,
-                   help="stature percentile, in (0, 100); 1-99 supported (default 50)")
+                   help="stature percentile, 1-99 (default 50)")
     p.add_argument("--mass-percentile", type=float, default=50.0,
-                   help="body-mass percentile, in (0, 100); 1-99 supported (default 50)")
+                   help="body-mass percentile, 1-99 (default 50)")
     p.add_argument("--age-group", default="20+",
                    help="NHANES age group: 20+, 20-29, ..., 70-79, 80+ (default 20+)")
     p.add_argument("--stature", type=float, help="explicit stature, m (overrides percentile)")

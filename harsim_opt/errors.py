@@ -17,7 +17,7 @@ class InputError(HarsimError, ValueError):
     """A parameter has a value that is not allowed.
 
     The message names the parameter, the value received and what is allowed, e.g.
-    ``stature_percentile = 120: must lie in (0, 100)``. ``source`` (a file name) and
+    ``stature_percentile = 120: must be a percentile in [1, 99]``. ``source`` (a file name) and
     ``line`` are filled in by readers of study and scenario files.
     """
 

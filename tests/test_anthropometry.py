@@ -19,6 +19,7 @@ from harsim_opt.anthropometry import (
     AGE_GROUPS,
     OVERRIDABLE,
     REFERENCE_STATURE_M,
+    SUPPORTED_PERCENTILES,
     Subject,
     dimensions,
     mass_normalisation_factor,
@@ -29,6 +30,7 @@ from harsim_opt.anthropometry import (
     vertebra_heights_raw,
     vertebra_sections,
 )
+from harsim_opt.anthropometry.subject import MASS_RANGE_KG, STATURE_RANGE_M
 from harsim_opt.errors import InputError
 from harsim_opt.names import SEGMENTS, VERTEBRAE
 
@@ -110,10 +112,22 @@ def test_beyond_p5_p95(measure, sex, age):
     assert percentile_value(measure, sex, 99, age) > percentile_value(measure, sex, 95, age)
 
 
+@pytest.mark.parametrize("sex", ["male", "female"])
+@pytest.mark.parametrize("age", AGE_GROUPS)
+def test_the_supported_percentile_range_gives_plausible_bodies(sex, age):
+    """[1, 99] inclusive, and its ends lie inside the plausibility bounds for every sex and
+    age group (so no percentile in the range is refused for its stature or mass)."""
+    assert SUPPORTED_PERCENTILES == (1.0, 99.0)
+    for p in SUPPORTED_PERCENTILES:
+        s = Subject.from_percentiles(sex, p, p, age)
+        assert STATURE_RANGE_M[0] < s.stature_m < STATURE_RANGE_M[1]
+        assert MASS_RANGE_KG[0] < s.mass_kg < MASS_RANGE_KG[1]
+
+
 @settings(max_examples=200, deadline=None)
 @given(measure=st.sampled_from(["stature", "body_mass"]), sex=st.sampled_from(["male", "female"]),
        age=st.sampled_from(AGE_GROUPS),
-       p=st.floats(0.5, 99.5), q=st.floats(0.5, 99.5))
+       p=st.floats(1, 99), q=st.floats(1, 99))
 def test_monotone_in_percentile(measure, sex, age, p, q):
     a, b = sorted((p, q))
     va, vb = percentile_value(measure, sex, a, age), percentile_value(measure, sex, b, age)
@@ -179,6 +193,9 @@ BAD = [
     (lambda: Subject.from_percentiles("m", -5), "stature_percentile", "-5"),
     (lambda: Subject.from_percentiles("m", float("nan")), "stature_percentile", "nan"),
     (lambda: Subject.from_percentiles("m", 50, 120), "mass_percentile", "120"),
+    (lambda: Subject.from_percentiles("m", 0.5), "stature_percentile", "0.5"),
+    (lambda: Subject.from_percentiles("m", 50, 99.5), "mass_percentile", "99.5"),
+    (lambda: percentile_value("stature", "m", 0.5), "percentile", "0.5"),
     (lambda: Subject.from_percentiles("m", 50, "50"), "mass_percentile", "'50'"),
     (lambda: Subject("m", 1.7, 70, stature_percentile=100.0), "stature_percentile", "100"),
     (lambda: Subject("m", -1.7, 70), "stature_m", "-1.7"),

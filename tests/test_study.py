@@ -144,6 +144,36 @@ def test_study_person_takes_the_keys_of_a_scenario_subject(tmp_path):
     assert scenario.subject == scaled.body
 
 
+@pytest.mark.parametrize("p", [0.5, 99.5, 1, 99])
+def test_percentile_range_is_the_same_for_subjects_and_study_grids(tmp_path, p):
+    """[1, 99] everywhere: a scenario's [subject], a study grid, a person table."""
+    from harsim_opt.anthropometry import Subject
+    from harsim_opt.scenario import parse_scenario
+
+    grid = GOOD.replace('people = ["female P5", "male P95"]', f"stature_percentiles = [{p}]")
+    person = GOOD.replace('people = ["female P5", "male P95"]', '[[population.person]]\n'
+                          f'sex = "male"\nstature_percentile = {p}')
+    calls = {"subject": lambda: Subject.from_percentiles("male", p),
+             "scenario": lambda: parse_scenario(f"[subject]\nsex = 'male'\n"
+                                                f"stature_percentile = {p}\n"),
+             "grid": lambda: load_study(write(tmp_path, grid)),
+             "person": lambda: load_study(write(tmp_path, person))}
+    if 1 <= p <= 99:
+        for call in calls.values():
+            call()
+        return
+    refused = {}
+    for name, call in calls.items():
+        with pytest.raises(InputError) as info:
+            call()
+        refused[name] = info.value
+    assert refused["grid"].field == "population.stature_percentiles"
+    assert refused["person"].field == "population.person[0].stature_percentile"
+    assert refused["grid"].line == 6 and refused["person"].line == 8
+    assert len({e.allowed for e in refused.values()}) == 1
+    assert "[1, 99]" in refused["grid"].allowed
+
+
 def test_parse_person_labels():
     p = parse_person("woman P5")
     assert (p.sex, p.stature_percentile, p.mass_percentile, p.label) == (

@@ -42,7 +42,9 @@ from harsim_opt.anthropometry.segments import (
 from harsim_opt.anthropometry.subject import (
     AGE_GROUPS,
     SEXES,
+    SUPPORTED_PERCENTILES,
     Subject,
+    check_percentile,
     normalise_sex,
     percentile_value,
 )
@@ -55,6 +57,7 @@ __all__ = [
     "OVERRIDABLE",
     "REFERENCE_STATURE_M",
     "SEXES",
+    "SUPPORTED_PERCENTILES",
     "Dimensions",
     "HamstringLimit",
     "ScapulohumeralRatio",
@@ -62,6 +65,7 @@ __all__ = [
     "SegmentInertial",
     "Subject",
     "TrunkSlices",
+    "check_percentile",
     "dimensions",
     "hamstring_limit",
     "head_limits",

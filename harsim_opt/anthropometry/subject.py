@@ -47,8 +47,9 @@ MASS_RANGE_KG: tuple[float, float] = (20.0, 300.0)
 TABULATED_PERCENTILES: tuple[float, ...] = (5.0, 10.0, 15.0, 25.0, 50.0, 75.0, 85.0, 90.0, 95.0)
 _PERCENTILE_COLUMNS = ("p05", "p10", "p15", "p25", "p50", "p75", "p85", "p90", "p95")
 
-#: Supported percentile range; values in (0, 1) and (99, 100) are accepted but lie
-#: on the extrapolated tails.
+#: Percentiles a subject may be drawn at (inclusive): the tables give P5 to P95 and
+#: :func:`percentile_value` extrapolates beyond them; further out than P1 and P99 the
+#: extrapolated tails are not trusted.
 SUPPORTED_PERCENTILES: tuple[float, float] = (1.0, 99.0)
 
 _NHANES = "NHANES Aug2021-Aug2023"
@@ -76,10 +77,13 @@ def _check_age_group(age_group: object) -> str:
     return age_group.strip()
 
 
-def _check_percentile(field: str, p: object) -> float:
-    if isinstance(p, bool) or not isinstance(p, numbers.Real) or not 0.0 < float(p) < 100.0:
-        raise InputError(field, p, "must be a number in the open interval (0, 100); "
-                                   "[1, 99] is the supported range")
+def check_percentile(field: str, p: object) -> float:
+    """``p`` as a float; an InputError naming ``field`` unless it is a number in
+    :data:`SUPPORTED_PERCENTILES`."""
+    lo, hi = SUPPORTED_PERCENTILES
+    if isinstance(p, bool) or not isinstance(p, numbers.Real) or not lo <= float(p) <= hi:
+        raise InputError(field, p, f"must be a percentile in [{lo:g}, {hi:g}] (the tables "
+                                   "give P5 to P95; beyond them values are extrapolated)")
     return float(p)
 
 
@@ -129,7 +133,7 @@ def percentile_value(measure: str, sex: str, percentile: float, age_group: str =
     sex : str
         ``'male'`` / ``'female'`` or an alias (see :func:`normalise_sex`).
     percentile : float
-        In the open interval (0, 100); [1, 99] is the supported range.
+        In :data:`SUPPORTED_PERCENTILES`, [1, 99].
     age_group : str
         One of :data:`AGE_GROUPS`.
 
@@ -142,7 +146,7 @@ def percentile_value(measure: str, sex: str, percentile: float, age_group: str =
         raise InputError("measure", measure, "must be 'stature' or 'body_mass'")
     sex = normalise_sex(sex)
     age_group = _check_age_group(age_group)
-    p = _check_percentile("percentile", percentile)
+    p = check_percentile("percentile", percentile)
     ps, vs = _percentile_row(measure, sex, age_group)
     hit = np.flatnonzero(ps == p)
     if hit.size:
@@ -201,7 +205,7 @@ class Subject:
         for field in ("stature_percentile", "mass_percentile"):
             value = getattr(self, field)
             if value is not None:
-                s(self, field, _check_percentile(field, value))
+                s(self, field, check_percentile(field, value))
         if not isinstance(self.scale_vertebrae, bool | np.bool_):
             raise InputError("scale_vertebrae", self.scale_vertebrae, "must be True or False")
         s(self, "scale_vertebrae", bool(self.scale_vertebrae))
@@ -244,7 +248,7 @@ class Subject:
         sex : str
             ``'male'`` / ``'female'`` or an alias.
         stature_percentile, mass_percentile : float
-            In (0, 100); [1, 99] is the supported range.
+            In :data:`SUPPORTED_PERCENTILES`, [1, 99].
         age_group : str
             One of :data:`AGE_GROUPS`.
         segment_lengths, scale_vertebrae
@@ -252,18 +256,10 @@ class Subject:
         """
         sex = normalise_sex(sex)
         age_group = _check_age_group(age_group)
-        ps = _check_percentile("stature_percentile", stature_percentile)
-        pm = _check_percentile("mass_percentile", mass_percentile)
+        ps = check_percentile("stature_percentile", stature_percentile)
+        pm = check_percentile("mass_percentile", mass_percentile)
         stature = percentile_value("stature", sex, ps, age_group)
         mass = percentile_value("body_mass", sex, pm, age_group)
-        if not STATURE_RANGE_M[0] <= stature <= STATURE_RANGE_M[1]:
-            raise InputError("stature_percentile", stature_percentile,
-                             f"gives an implausible stature of {stature:.3f} m; "
-                             "use a percentile in [1, 99]")
-        if not MASS_RANGE_KG[0] <= mass <= MASS_RANGE_KG[1]:
-            raise InputError("mass_percentile", mass_percentile,
-                             f"gives an implausible mass of {mass:.1f} kg; "
-                             "use a percentile in [1, 99]")
         return cls(sex=sex, stature_m=stature, mass_kg=mass, age_group=age_group,
                    stature_percentile=ps, mass_percentile=pm,
                    segment_lengths=segment_lengths, scale_vertebrae=scale_vertebrae)

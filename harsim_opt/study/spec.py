@@ -99,7 +99,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..anthropometry import AGE_GROUPS, Subject, dimensions, normalise_sex
+from ..anthropometry import AGE_GROUPS, Subject, check_percentile, dimensions, normalise_sex
 from ..constants import NIOSH_COMPRESSION_DESIGN
 from ..errors import HarsimError, InputError
 from ..evaluate import DISC_LEVELS
@@ -704,10 +704,12 @@ def _population(r: _Reader, data: Mapping) -> tuple[tuple[Person, ...], str]:
             if not values:
                 r.fail(f"{w}.{key}", values, "is empty: the population needs at least one "
                                              "person")
-        for p in ps + pm:
-            if not 1.0 <= p <= 99.0:
-                r.fail(f"{w}.{'stature' if p in ps else 'mass'}_percentiles", p,
-                       "percentiles must lie in [1, 99]")
+        for key, values in (("stature_percentiles", ps), ("mass_percentiles", pm)):
+            for p in values:
+                try:
+                    check_percentile(f"{w}.{key}", p)
+                except InputError as exc:
+                    r.fail(exc.field, p, exc.allowed)
         for a in ages:
             if a not in AGE_GROUPS:
                 r.fail(f"{w}.age_groups", a, f"must be one of {', '.join(AGE_GROUPS)}")
