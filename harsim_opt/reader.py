@@ -1,4 +1,5 @@
-"""Typed access to the tables of a scenario or study file, and the subject table both have.
+"""Reading scenario and study files: their text and TOML, typed access to their tables,
+and the subject table both have.
 
 Every error is an :class:`~harsim_opt.errors.InputError` naming the file, the dotted field
 with its line (found by :class:`~harsim_opt.locate.KeyLocator`), the value and what is
@@ -9,7 +10,9 @@ from __future__ import annotations
 
 import math
 import re
+import tomllib
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 
 from .anthropometry import Subject
 from .errors import InputError
@@ -18,6 +21,26 @@ from .locate import KeyLocator
 #: Keys of a scenario's ``[subject]`` and of a study's ``[[population.person]]``.
 SUBJECT_KEYS = ("sex", "stature_m", "mass_kg", "age_group", "stature_percentile",
                 "mass_percentile", "segment_lengths_m", "scale_vertebrae")
+
+
+def read_text(path: Path) -> str:
+    """A study or scenario file's text; one that is not UTF-8 is an InputError."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError("file", str(path), f"must be UTF-8 text (byte {exc.start} is not)"
+                         ) from None
+
+
+def read_toml(text: str, source: str) -> dict:
+    """Parse TOML text; a syntax error becomes an InputError naming the file and line."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        match = re.search(r"\(at line (\d+)", str(exc))
+        line = getattr(exc, "lineno", None) or (int(match.group(1)) if match else None)
+        raise InputError("TOML", str(exc).split(" (at")[0], "must be valid TOML",
+                         source=source, line=line) from None
 
 
 class Reader:

@@ -48,8 +48,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -63,7 +61,7 @@ from .errors import InputError, PostureWarning
 from .loads.model import PointLoad, Support
 from .names import SEGMENTS
 from .pressure import MODELS
-from .reader import Reader, subject_from_table
+from .reader import Reader, read_text, read_toml, subject_from_table
 
 _TOP = {"title", "description", "subject", "posture", "load", "support", "options", "task",
         "workplace", "validation"}
@@ -120,25 +118,6 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file."""
     path = Path(path)
     return parse_scenario(read_text(path), str(path))
-
-
-def read_text(path: Path) -> str:
-    """A study or scenario file's text; one that is not UTF-8 is an InputError."""
-    try:
-        return path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError("file", str(path), f"must be UTF-8 text (byte {exc.start} is not)"
-                         ) from None
-
-
-def read_toml(text: str, source: str) -> dict:
-    """Parse TOML text; a syntax error becomes an InputError naming the file and line."""
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        match = re.search(r"\(at line (\d+)", str(exc))
-        raise InputError("TOML", str(exc).split(" (at")[0], "must be valid TOML",
-                         source=source, line=int(match.group(1)) if match else None) from None
 
 
 def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:

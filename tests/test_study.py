@@ -14,7 +14,7 @@ import pytest
 from harsim_opt.errors import InputError
 from harsim_opt.locate import KeyLocator
 from harsim_opt.study import default_population, expr, load_study, parse_person
-from harsim_opt.study.spec import deep_merge
+from harsim_opt.study.fill import deep_merge
 
 #: Test-only template: explicit angles computed from the table height and the person's
 #: elbow height (not a product feature: the product predicts postures from the task).
@@ -477,13 +477,13 @@ def test_example_studies_parse():
 
 
 def test_format_docstring_example_parses():
-    """The layout in ``spec``'s docstring (where the README sends users) is a valid study."""
-    from harsim_opt.study import parse_study, spec
+    """The layout in ``parse``'s docstring (where the README sends users) is a valid study."""
+    from harsim_opt.study import parse, parse_study
 
-    block = spec.__doc__.split("::\n\n", 1)[1]
+    block = parse.__doc__.split("::\n\n", 1)[1]
     lines = list(itertools.takewhile(lambda s: not s.strip() or s.startswith("    "),
                                      block.splitlines()))
-    s = parse_study(textwrap.dedent("\n".join(lines)), "harsim_opt/study/spec.py docstring")
+    s = parse_study(textwrap.dedent("\n".join(lines)), "harsim_opt/study/parse.py docstring")
     assert s.names == ("table_height", "parts", "strategy")
     assert s.template["workplace"]["table"]["height"] == "${table_height}"
     assert s.objective.percentile == 90 and s.method.kind == "optimize"
@@ -512,7 +512,7 @@ def test_person_keys_tell_apart_bodies_that_differ_only_in_own_lengths_or_scalin
     same stature and mass with their own segment lengths or vertebra scaling are two
     bodies; a plain person's key is the one earlier runs wrote."""
     from harsim_opt.anthropometry import Subject
-    from harsim_opt.study.spec import Person
+    from harsim_opt.study.people import Person
 
     plain = Person("a", Subject("male", 1.75, 75.0))
     scaled = Person("b", Subject("male", 1.75, 75.0, scale_vertebrae=True))

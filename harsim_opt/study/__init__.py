@@ -11,25 +11,16 @@ Public API::
     result.table            # every evaluation (pandas DataFrame)
     result.sensitivity      # objective range and slope along each variable
 
-See :mod:`harsim_opt.study.spec` for the file format, :mod:`harsim_opt.study.runner` for
+See :mod:`harsim_opt.study.parse` for the file format, :mod:`harsim_opt.study.runner` for
 the methods and :mod:`harsim_opt.study.results` for the table's columns.
 """
 
 from .executors import EXECUTORS, Executor, make_executor
+from .model import Constraint, Method, Objective, Study, Variable
+from .parse import load_study, parse_study
+from .people import Person, default_population, parse_person
 from .results import StudyResult, derive, read_table, write_table
 from .runner import run_study, sweep_designs
-from .spec import (
-    Constraint,
-    Method,
-    Objective,
-    Person,
-    Study,
-    Variable,
-    default_population,
-    load_study,
-    parse_person,
-    parse_study,
-)
 
 __all__ = [
     "EXECUTORS", "Constraint", "Executor", "Method", "Objective", "Person", "Study",

@@ -103,7 +103,7 @@ def run_and_report(study, args) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``harsim-opt run``: returns the exit status."""
-    from .spec import load_study
+    from .parse import load_study
 
     return run_and_report(load_study(args.study), args)
 
@@ -150,7 +150,7 @@ class _Asker:
 
 
 def _people(text: str) -> list[str] | None:
-    from .spec import parse_person
+    from .people import parse_person
 
     if text.strip().lower() in ("", "default"):
         return None
@@ -162,7 +162,7 @@ def _people(text: str) -> list[str] | None:
 
 def cmd_new(args: argparse.Namespace) -> int:
     """``harsim-opt new``: the guided study. Returns the exit status."""
-    from .spec import parse_study
+    from .parse import parse_study
     from .templates import DEFAULT_TASK, TASKS, parse_variable_option, render_study
 
     interactive = sys.stdin is not None and sys.stdin.isatty()

@@ -3,7 +3,7 @@
 Methods
 -------
 ``sweep``
-    Every design of a grid (each variable's :meth:`~harsim_opt.study.spec.Variable.grid`,
+    Every design of a grid (each variable's :meth:`~harsim_opt.study.model.Variable.grid`,
     crossed) or of a Latin hypercube sample (:class:`scipy.stats.qmc.LatinHypercube`
     with the study's seed over the continuous and integer variables, crossed with every
     categorical combination), for every person, in chunks of ``chunk_size`` points.

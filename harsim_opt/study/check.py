@@ -1,0 +1,101 @@
+"""Checks of a study's scenario template when the study file is read: every reference
+known, every variable used, and the filled template a valid scenario at the corner
+designs (:func:`check_designs`). Failures are located in the study file.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
+
+from ..errors import HarsimError, InputError
+from ..reader import Reader
+from .fill import walk_refs
+
+if TYPE_CHECKING:
+    from .model import Study, Variable
+
+#: Categorical combinations a study may have for every one to be checked when it is read
+#: (more: each value once, see :func:`check_designs`).
+_CHECK_COMBINATIONS = 64
+
+
+def _check_strategy(r: Reader, data: Mapping, design: Mapping) -> None:
+    """A task's handling strategy must be a posture-prediction preset."""
+    task = data.get("task")
+    if not isinstance(task, dict) or task.get("strategy") is None:
+        return
+    try:
+        from ..posture import STRATEGIES
+    except ImportError:  # posture prediction not installed: it will say so per point
+        return
+    names = task["strategy"] if isinstance(task["strategy"], list) else [task["strategy"]]
+    for n in names:
+        if n not in STRATEGIES:
+            source = next((f"variables.{k}.values" for k, v in design.items() if v == n),
+                          "scenario.task.strategy")
+            r.fail(source, n, f"unknown handling strategy; allowed: {', '.join(STRATEGIES)}")
+
+
+def check_designs(variables: Sequence[Variable]) -> list[dict]:
+    """The designs whose filled templates are checked when a study is read: every
+    categorical combination if there are at most :data:`_CHECK_COMBINATIONS`, else each
+    value of each categorical variable once (the others at their first value), so that
+    the checks grow with the number of values, not of combinations; each with the other
+    variables at their lower and at their upper bound."""
+    cats = [v for v in variables if v.kind == "categorical"]
+    nums = [v for v in variables if v.kind != "categorical"]
+    ends = ("lower", "upper") if nums else ("lower",)
+    if math.prod(len(v.values) for v in cats) <= _CHECK_COMBINATIONS:
+        combos = [dict(zip([v.name for v in cats], c))
+                  for c in itertools.product(*[v.values for v in cats])]
+    else:
+        first = {v.name: v.values[0] for v in cats}
+        combos = [first] + [{**first, v.name: x} for v in cats for x in v.values[1:]]
+    return [{**c, **{v.name: v.clip(getattr(v, end)) for v in nums}}
+            for c in combos for end in ends]
+
+
+def check_template(r: Reader, study: Study) -> None:
+    """Every reference known, every variable used, every filled template a valid scenario
+    (the designs of :func:`check_designs`)."""
+    from ..scenario import scenario_from_dict
+
+    person = study.population[0]
+    refs = person.references()
+    known = set(refs) | set(study.names)
+    used: set[str] = set()
+    found: list = []
+    walk_refs(study.template, "scenario", found)
+    for v in study.variables:
+        for key, patch in v.when.items():
+            walk_refs(patch, f"variables.{v.name}.when.{key}", found)
+    for where, text, names in found:
+        for n in names:
+            if n not in known:
+                r.fail(where, text, f"unknown reference ${{{n}}}; variables: "
+                                    f"{', '.join(study.names)}; person.*: "
+                                    f"{', '.join(sorted(k[7:] for k in refs))}")
+            used.add(n)
+    for v in study.variables:
+        if v.name not in used and not (v.kind == "categorical" and v.when):
+            r.fail(f"variables.{v.name}", v.name, "is not used: reference it in [scenario] as "
+                                                  f"\"${{{v.name}}}\" (or give it when "
+                                                  "tables)")
+    subject = {"sex": person.sex, "stature_m": person.stature_m, "mass_kg": person.mass_kg}
+    for design in check_designs(study.variables):
+        try:
+            data = study.fill(design, person, refs)
+            scenario_from_dict({**data, "subject": subject})
+            _check_strategy(r, data, design)
+        except InputError as exc:
+            if exc.source == r.source:
+                raise
+            name = exc.field if exc.field.startswith(("scenario", "variables")) \
+                else f"scenario.{exc.field}"
+            at = ", ".join(f"{k} = {v!r}" for k, v in design.items())
+            r.fail(name, exc.value, f"{exc.allowed} (with {at})")
+        except HarsimError as exc:
+            r.fail("scenario", None, f"{exc}")
