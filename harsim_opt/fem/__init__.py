@@ -1,25 +1,23 @@
 """Spine and limb structural model: 3D frame elements in chains, supports, relaxation.
 
-Public names:
+Public names, by layer (physical entities first, then the algorithms):
 
 * :mod:`~harsim_opt.fem.element` — ``local_stiffness``, ``local_end_forces``,
   ``transformation``, ``shear_modulus``, ``ellipse_torsion_constant``;
+* :mod:`~harsim_opt.fem.model` — ``ChainModel``, ``element_axes``;
 * :mod:`~harsim_opt.fem.supports` — ``Clamp``, ``Spring``, ``Rigid``, ``Contact``,
   ``point_rows``, ``dof_rows``, ``take_postures``;
-* :mod:`~harsim_opt.fem.chain` — ``ChainModel``, ``element_axes``, ``assemble_stiffness``,
-  ``solve_chain``, ``ChainSolution``, ``SupportReaction``, ``BandedStiffness``;
+* :mod:`~harsim_opt.fem.banded` — ``BandedStiffness`` (banded storage, Cholesky);
+* :mod:`~harsim_opt.fem.assembly` — ``assemble_stiffness``;
+* :mod:`~harsim_opt.fem.chain` — ``solve_chain``, ``ChainSolution``, ``SupportReaction``
+  (the solver; its contact forces come from :mod:`~harsim_opt.fem.contacts`, postures
+  that only contacts hold from :mod:`~harsim_opt.fem.floating`);
 * :mod:`~harsim_opt.fem.relaxation` — ``relax_modulus``, ``Relaxation``, ``deformation``.
 """
 
-from harsim_opt.fem.chain import (
-    BandedStiffness,
-    ChainModel,
-    ChainSolution,
-    SupportReaction,
-    assemble_stiffness,
-    element_axes,
-    solve_chain,
-)
+from harsim_opt.fem.assembly import assemble_stiffness
+from harsim_opt.fem.banded import BandedStiffness
+from harsim_opt.fem.chain import ChainSolution, SupportReaction, solve_chain
 from harsim_opt.fem.element import (
     ellipse_torsion_constant,
     local_end_forces,
@@ -27,6 +25,7 @@ from harsim_opt.fem.element import (
     shear_modulus,
     transformation,
 )
+from harsim_opt.fem.model import ChainModel, element_axes
 from harsim_opt.fem.relaxation import Relaxation, deformation, relax_modulus
 from harsim_opt.fem.supports import (
     DOF_NAMES,

@@ -37,7 +37,8 @@ from scipy.optimize import brentq
 
 from harsim_opt.constants import E_START, RELAX_MAX_DISPLACEMENT, RELAX_MAX_ROTATION
 from harsim_opt.errors import InputError, NumericalError
-from harsim_opt.fem.chain import ChainModel, ChainSolution, solve_chain
+from harsim_opt.fem.chain import ChainSolution, solve_chain
+from harsim_opt.fem.model import ChainModel
 from harsim_opt.fem.supports import Contact, Spring, take_postures
 
 __all__ = ["BINDINGS", "Relaxation", "deformation", "relax_modulus"]
