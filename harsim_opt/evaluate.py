@@ -61,9 +61,8 @@ from .loads.model import PointLoad, Support, floor_clamp
 from .loads.push import push_forces, sole_corners
 from .loads.transfer import (
     ARM_NODES,
-    ARM_SEGMENT_IDS,
     LOWER_BODY,
-    arm_toward_head,
+    arm_net_force,
     nodal_wrenches,
     spine_weights,
 )
@@ -94,8 +93,19 @@ _LOWER_NODES = ("mtp_l", "ankle_l", "knee_l", "hip_l", "pelvis", "hip_r", "knee_
                 "ankle_r", "mtp_r")
 _LOWER_NODE_OF = {"pelvis": 4}
 for _side, _nodes in (("l", (0, 1, 2, 3)), ("r", (8, 7, 6, 5))):
-    for _seg, _node in zip(("toes", "foot", "shank", "thigh"), _nodes):
+    for _seg, _node in zip(("toes", "foot", "shank", "thigh"), _nodes, strict=True):
         _LOWER_NODE_OF[f"{_seg}_{_side}"] = _node
+
+#: The head joint and the 18 limb joints (``names.JOINTS`` order): the segment each
+#: carries, ``(19,)``, and the segments of the part beyond it, ``(19, 44)`` (0 or 1;
+#: joint k of a limb carries its segment k and all beyond it).
+_BRANCH_PARTS = [("head",)] + [
+    tuple(f"{a}_{side}" for a in segments[k:])
+    for segments, joints in ((ARM_SEGMENTS, ARM_JOINTS), (LEG_SEGMENTS, LEG_JOINTS))
+    for side in SIDES for k in range(len(joints))]
+_BRANCH_SEGMENT = np.array([SEGMENTS.index(part[0]) for part in _BRANCH_PARTS])
+_BRANCH_MEMBERS = np.array([[name in part for name in SEGMENTS] for part in _BRANCH_PARTS],
+                           float)
 
 #: Lower-body chain section (solid circle, radius 2 cm) and modulus: a model assumption;
 #: only the relative stiffness matters, and only where supports make it indeterminate.
@@ -303,9 +313,8 @@ def _solve_spine(sk, p, nodes, axes, applied: Wrenches, supports, modulus):
     superior = axes[:, VERTEBRAE.index("T1"), 0]
     seg = np.array([segment_index(s.segment) for s in supports], int)
     local = support_points(sk, p, supports)
-    arm_force = {side: applied.select(np.isin(np.arange(len(SEGMENTS)), ARM_SEGMENT_IDS[side])
-                                      ).force.sum(axis=1) for side in SIDES}
-    toward = {side: arm_toward_head(arm_force[side], superior) for side in SIDES}
+    arm_force = {side: arm_net_force(applied, side, superior) for side in SIDES}
+    toward = {side: arm_force[side] > 0.0 for side in SIDES}
     unsettled = np.zeros(p.n, bool)
     for _ in range(_ARM_ITERATIONS):
         w_loads = spine_weights(applied.segment, toward)
@@ -318,13 +327,9 @@ def _solve_spine(sk, p, nodes, axes, applied: Wrenches, supports, modulus):
             relax = _Fixed(np.full(p.n, float(modulus)), np.full(p.n, "fixed"), sol)
         results = _support_results(supports, relax.solution.support_reactions[1:], local,
                                    seg)
-        new = {}
-        for side in SIDES:
-            total = arm_force[side].copy()
-            for r, s in zip(results, seg):
-                if s in ARM_SEGMENT_IDS[side]:
-                    total += r.force
-            new[side] = arm_toward_head(total, superior)
+        reactions = _as_wrenches(results, p.n)
+        new = {side: arm_force[side] + arm_net_force(reactions, side, superior) > 0.0
+               for side in SIDES}
         unsettled = np.any([new[s] != toward[s] for s in SIDES], axis=0)
         if not unsettled.any():
             break
@@ -447,38 +452,27 @@ def _solve_lower_body(sk, p, applied: Wrenches, supports, sacrum, s1) -> list[Su
     return _support_results(supports, sol.support_reactions, points, seg)
 
 
-def _branch_frames(p, seg: int, tip_local: np.ndarray) -> np.ndarray:
-    """Joint frame (n, 3, 3), rows x, y, z, of the joint carrying segment ``seg``."""
-    frame = p.frames[:, seg]
-    x = np.einsum("nij,j->ni", frame[:, :3, :3], tip_local)
+def _branch_frames(p, seg: np.ndarray, tip_local: np.ndarray) -> np.ndarray:
+    """Joint frames ``(n, b, 3, 3)``, rows x, y, z, of the joints carrying segments
+    ``seg (b,)`` whose tips lie at ``tip_local (b, 3)`` (m, segment frames)."""
+    frame = p.frames[:, seg, :3, :3]
+    x = np.einsum("nbij,bj->nbi", frame, tip_local)
     x /= np.linalg.norm(x, axis=-1, keepdims=True)
-    y = frame[:, :3, 1] - np.einsum("ni,ni->n", frame[:, :3, 1], x)[:, None] * x
+    y = frame[..., 1] - np.einsum("nbi,nbi->nb", frame[..., 1], x)[..., None] * x
     y /= np.linalg.norm(y, axis=-1, keepdims=True)
-    return np.stack([x, y, np.cross(x, y)], axis=1)
+    return np.stack([x, y, np.cross(x, y)], axis=-2)
 
 
 def _branch_loads(sk, p, everything: Wrenches) -> np.ndarray:
     """Loads (n, 19, 6), local frames, of the head joint and the 18 limb joints: the
     resultant of everything on the part beyond the joint, about the joint centre."""
-    branches = [("head", ("head",))]
-    for side in SIDES:  # joint k of each limb carries segment k and all beyond it
-        for k in range(len(ARM_JOINTS)):
-            branches.append((f"{ARM_SEGMENTS[k]}_{side}",
-                             tuple(f"{a}_{side}" for a in ARM_SEGMENTS[k:])))
-    for side in SIDES:
-        for k in range(len(LEG_JOINTS)):
-            branches.append((f"{LEG_SEGMENTS[k]}_{side}",
-                             tuple(f"{a}_{side}" for a in LEG_SEGMENTS[k:])))
-    out = np.empty((p.n, len(branches), 6))
-    for b, (first, distal) in enumerate(branches):
-        seg = SEGMENTS.index(first)
-        mask = np.isin(np.arange(len(SEGMENTS)), [SEGMENTS.index(d) for d in distal])
-        centre = p.frames[:, seg, :3, 3]
-        force, moment = everything.select(mask).resultant(centre)
-        R = _branch_frames(p, seg, sk.segment_tip_local[seg])
-        out[:, b, :3] = np.einsum("nij,nj->ni", R, force)
-        out[:, b, 3:] = np.einsum("nij,nj->ni", R, moment)
-    return out
+    member = _BRANCH_MEMBERS[:, everything.segment]  # (19, L)
+    force = member @ everything.force
+    moment = member @ (everything.moment + np.cross(everything.point, everything.force))
+    moment -= np.cross(p.frames[:, _BRANCH_SEGMENT][..., :3, 3], force)  # about the joints
+    R = _branch_frames(p, _BRANCH_SEGMENT, sk.segment_tip_local[_BRANCH_SEGMENT])
+    return np.concatenate([np.einsum("nbij,nbj->nbi", R, force),
+                           np.einsum("nbij,nbj->nbi", R, moment)], axis=-1)
 
 
 def _equilibrium_residual(everything: Wrenches) -> np.ndarray:
@@ -526,21 +520,36 @@ def _balance_warnings(sk, p, lower, feet) -> list[PostureWarning]:
     fz = sum(r.force[:, 2] for r in base)
     moment = sum(r.moment + np.cross(r.point, r.force) for r in base)  # about the origin
     corners = [c for r in feet for c in sole_corners(sk, p, r.segment[-1]).swapaxes(0, 1)]
+    pts = np.stack(corners + [r.point[:, :2] for r in seat], axis=1)  # (n, m, 2)
+    used = np.concatenate([np.ones((p.n, len(corners)), bool)]
+                          + [r.active[:, None] for r in seat], axis=1)
+    pushing = fz > 0.0
+    cop = np.stack([-moment[:, 1], moment[:, 0]], axis=-1) / np.where(pushing, fz, 1.0)[:, None]
     out = []
-    for n in range(p.n):
+    for n in map(int, np.flatnonzero(~(pushing & _strictly_inside(cop, pts, used)))):
         if fz[n] <= 0.0:
             out.append(PostureWarning(f"the floor and seat would pull the body down "
                                       f"({fz[n]:.0f} N): the posture is not balanced", n))
             continue
-        cop = np.array([-moment[n, 1], moment[n, 0]]) / fz[n]
-        pts = [c[n] for c in corners] + [r.point[n, :2] for r in seat if r.active[n]]
-        outside = _outside(cop, convex_hull(np.array(pts)))
+        outside = _outside(cop[n], convex_hull(pts[n, used[n]]))
         if outside > _COP_TOLERANCE:
             out.append(PostureWarning(
                 f"the centre of pressure of the floor and seat reactions lies "
                 f"{100 * outside:.0f} cm outside the soles and seat contacts: the posture is "
                 "not balanced", n))
     return out
+
+
+def _strictly_inside(point: np.ndarray, pts: np.ndarray, used: np.ndarray) -> np.ndarray:
+    """``(n,)`` True where a 2-D ``point (n, 2)`` lies inside the convex hull of the
+    ``used (n, m)`` points of ``pts (n, m, 2)`` and not within 1e-9 rad of its boundary:
+    seen from the point, no angle between neighbouring points reaches π (a quick test
+    that needs no hull)."""
+    d = pts - point[:, None]
+    angle = np.sort(np.where(used, np.arctan2(d[..., 1], d[..., 0]), np.nan), axis=1)
+    wrap = np.fmin.reduce(angle, axis=1) + 2.0 * np.pi - np.fmax.reduce(angle, axis=1)
+    gaps = np.concatenate([np.diff(angle, axis=1), wrap[:, None]], axis=1)
+    return np.fmax.reduce(gaps, axis=1) < np.pi - 1e-9
 
 
 def _outside(point: np.ndarray, hull: np.ndarray) -> float:

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from itertools import product
 
 import numpy as np
@@ -52,11 +53,11 @@ from ..anthropometry import dimensions
 from ..body.kinematics import Pose, landmark, segment_index
 from ..body.skeleton import Skeleton
 from ..errors import NumericalError
-from ..names import LEVELS, SEGMENTS, SIDES, VERTEBRAE
+from ..names import LEVELS, SIDES, VERTEBRAE
 from ..pressure import HARSIM_MOMENT_ARM
 from .applied import Wrenches
 from .model import Support
-from .transfer import ARM_SEGMENT_IDS, spine_weights
+from .transfer import ARM_MASK, arm_net_force, nodal_wrenches, spine_weights
 
 __all__ = ["PushProgram", "PushSolution", "push_forces", "sole_corners", "solve_program"]
 
@@ -144,6 +145,84 @@ class ProgramSolution:
     objective: float
 
 
+@dataclass(frozen=True)
+class _Layout:
+    """What programs of one structure share: the constraint matrix's entries (listed as
+    :func:`solve_program` fills their values; ``order`` sorts them into the CSC
+    ``indices``/``indptr`` of an ``(m, n)`` matrix), the values of its constant entries,
+    the right-hand side's block starts ``at``, the cones and the objective's P and q."""
+
+    shape: tuple
+    order: np.ndarray
+    indices: np.ndarray
+    indptr: np.ndarray
+    constants: np.ndarray
+    at: dict
+    cones: list
+    P: sp.csc_matrix
+    q: np.ndarray
+
+
+@lru_cache(maxsize=64)
+def _layout(R: int, B: int, F: int, contacts: tuple, caps: tuple, G_rows: int) -> _Layout:
+    """The layout of programs with ``R`` push rows, ``B`` base rows, ``F`` free base
+    components, these ``contacts``, capped rows ``caps`` and ``G_rows`` group rows (rows
+    and unknowns as in :func:`solve_program`)."""
+    import clarabel
+
+    K = _LEVELS
+    n = R + B + F + 3 * K + 1
+    it, is_, ig = (R + B + F + j * K + np.arange(K) for j in range(3))
+    ip = np.full(K, n - 1)
+    level = np.arange(K)
+    normals = np.array([i for i, _ in contacts], int)
+    friction = np.array([(i, mu) for i, mu in contacts if mu]).reshape(-1, 2)
+    fi, mu = friction[:, 0].astype(int), friction[:, 1]
+    fr = 3 * np.arange(len(fi))
+    sizes = {"eq": 6, "N": K, "t": K, "p": K, "g+": K, "g-": K, "normal": len(normals),
+             "soc": 3 * K, "friction": 3 * len(fi), "cap": len(caps), "G": G_rows}
+    at = dict(zip(sizes, np.cumsum([0, *sizes.values()])[:-1], strict=True))
+
+    def dense(row0, rows: int, cols: int, step: int = 1):
+        """A dense block: ``rows`` rows from ``row0`` (every ``step``-th), columns
+        ``0 .. cols - 1``."""
+        return np.repeat(row0 + step * np.arange(rows), cols), np.tile(np.arange(cols), rows)
+
+    def const(row0, rows, cols, value):
+        """Entries of one ``value`` each at ``row0 + rows`` and ``cols``."""
+        cols = np.asarray(cols, int)
+        return row0 + rows, cols, np.broadcast_to(value, cols.shape)
+
+    # equilibrium; N_k + s_k - t_k <= 0; g_k >= M_y,k / (+-arm); (s_k, g_k, M_z,k / d)
+    # in a cone; G x <= h: the blocks whose values vary, filled row by row
+    filled = [dense(at["eq"], 6, R + B + F), dense(at["N"], K, R), dense(at["g+"], K, R),
+              dense(at["g-"], K, R), dense(at["soc"] + 2, K, R, 3), dense(at["G"], G_rows, R)]
+    fixed = [const(at["N"], level, it, -1.0), const(at["N"], level, is_, 1.0),
+             const(at["t"], level, it, -1.0),                                 # t_k >= 0
+             const(at["p"], level, it, 1.0), const(at["p"], level, ip, -1.0),  # p >= t_k
+             const(at["g+"], level, ig, -1.0), const(at["g-"], level, ig, -1.0),
+             const(at["normal"], np.arange(len(normals)), normals, -1.0),  # normals push
+             const(at["soc"], 3 * level, is_, -1.0), const(at["soc"] + 1, 3 * level, ig, -1.0),
+             const(at["friction"], fr, fi, -mu),              # (μ N, T1, T2) in the cone
+             const(at["friction"] + 1, fr, fi + 1, -1.0),
+             const(at["friction"] + 2, fr, fi + 2, -1.0),
+             const(at["cap"], np.arange(len(caps)), caps, 1.0)]   # normal force <= cap
+    rows, cols = (np.concatenate(parts) for parts in zip(*filled, *(f[:2] for f in fixed),
+                                                         strict=True))
+    order = np.lexsort((rows, cols))
+    cones = ([clarabel.ZeroConeT(6)] + [clarabel.NonnegativeConeT(K)] * 5
+             + [clarabel.NonnegativeConeT(len(normals))] + [clarabel.SecondOrderConeT(3)]
+             * (K + len(fi)) + ([clarabel.NonnegativeConeT(len(caps))] if caps else [])
+             + ([clarabel.NonnegativeConeT(G_rows)] if G_rows else []))
+    diagonal = np.concatenate([np.arange(R + 1), np.full(n - R, R)])
+    P = sp.csc_matrix((np.full(R, 2.0 * _EPSILON), np.arange(R), diagonal), shape=(n, n))
+    q = np.zeros(n)
+    q[it], q[n - 1] = _SUM_WEIGHT, 1.0
+    return _Layout((sum(sizes.values()), n), order, rows[order],
+                   np.searchsorted(cols[order], np.arange(n + 1)),
+                   np.concatenate([f[2] for f in fixed]), at, cones, P, q)
+
+
 def solve_program(prog: PushProgram) -> ProgramSolution | None:
     """The push rows of the least peak disc compression, by Clarabel; None if the program
     is infeasible (:class:`NumericalError` if the solver fails otherwise).
@@ -152,72 +231,31 @@ def solve_program(prog: PushProgram) -> ProgramSolution | None:
     hypot(g_k, M_z,k / d)`` (a second-order cone per level) with ``g_k >= M_y,k / d`` and
     ``g_k >= -M_y,k / d_flexor`` (the equivalent muscle's pull,
     :func:`harsim_opt.pressure.muscle_force`), and ``p >= t_k`` turn the objective
-    ``p + λ Σ t_k + ε |x|²`` into a quadratic cone program."""
+    ``p + λ Σ t_k + ε |x|²`` into a quadratic cone program. The constraint matrix's
+    layout is built once per program structure (:func:`_layout`)."""
     import clarabel
 
-    R, B, F, K = prog.A_push.shape[1], prog.A_base.shape[1], prog.A_free.shape[1], _LEVELS
-    n = R + B + F + 3 * K + 1
-    ix = np.arange(R)
-    it, is_, ig = (R + B + F + j * K + np.arange(K) for j in range(3))
-    ip = n - 1
-    held = np.arange(R + B)
-    level = np.arange(K)
-    rows, rhs, cones = [], [], []
-
-    def block(A, b, cone):
-        rows.append(A)
-        rhs.append(b)
-        cones.append(cone)
-
-    A = np.zeros((6, n))
-    A[:, :R + B + F] = np.hstack([prog.A_push, prog.A_base, prog.A_free])
-    block(A, prog.b, clarabel.ZeroConeT(6))
-    A = np.zeros((K, n))                       # N_k + s_k - t_k <= 0
-    A[:, ix], A[level, it], A[level, is_] = prog.Na, -1.0, 1.0
-    block(A, -prog.N0, clarabel.NonnegativeConeT(K))
-    A = np.zeros((K, n))                       # t_k >= 0
-    A[level, it] = -1.0
-    block(A, np.zeros(K), clarabel.NonnegativeConeT(K))
-    A = np.zeros((K, n))                       # p >= t_k
-    A[level, it], A[:, ip] = 1.0, -1.0
-    block(A, np.zeros(K), clarabel.NonnegativeConeT(K))
-    for arm in (prog.arm, -prog.flexor_arm):  # g_k >= M_y,k / (+-arm)
-        A = np.zeros((K, n))
-        A[:, ix], A[level, ig] = prog.Ma[:, 0] / arm, -1.0
-        block(A, -prog.M0[:, 0] / arm, clarabel.NonnegativeConeT(K))
-    normals = [i for i, _ in prog.contacts]
-    A = np.zeros((len(normals), n))
-    A[np.arange(len(normals)), held[normals]] = -1.0
-    block(A, np.zeros(len(normals)), clarabel.NonnegativeConeT(len(normals)))
-    for k in range(K):                         # (s_k, g_k, M_z,k / d) in the cone
-        A = np.zeros((3, n))
-        A[0, is_[k]], A[1, ig[k]] = -1.0, -1.0
-        A[2, ix] = -prog.Ma[k, 1] / prog.arm
-        block(A, np.array([0.0, 0.0, prog.M0[k, 1] / prog.arm]),
-              clarabel.SecondOrderConeT(3))
-    for i, mu in prog.contacts:                # (μ N, T1, T2) in the friction cone
-        if mu:
-            A = np.zeros((3, n))
-            A[0, held[i]], A[1, held[i + 1]], A[2, held[i + 2]] = -mu, -1.0, -1.0
-            block(A, np.zeros(3), clarabel.SecondOrderConeT(3))
-    if prog.caps:                              # a push's normal force <= its cap
-        A = np.zeros((len(prog.caps), n))
-        A[np.arange(len(prog.caps)), [held[i] for i, _ in prog.caps]] = 1.0
-        block(A, np.array([c for _, c in prog.caps]),
-              clarabel.NonnegativeConeT(len(prog.caps)))
-    if len(prog.h):                            # G x <= h
-        A = np.zeros((len(prog.h), n))
-        A[:, ix] = prog.G
-        block(A, prog.h, clarabel.NonnegativeConeT(len(prog.h)))
-    P = np.zeros((n, n))
-    P[ix, ix] = 2.0 * _EPSILON
-    q = np.zeros(n)
-    q[it], q[ip] = _SUM_WEIGHT, 1.0
+    R, B, F = prog.A_push.shape[1], prog.A_base.shape[1], prog.A_free.shape[1]
+    lay = _layout(R, B, F, prog.contacts, tuple(i for i, _ in prog.caps), len(prog.h))
+    flexion = prog.Ma[:, 0]
+    values = np.concatenate([
+        np.hstack([prog.A_push, prog.A_base, prog.A_free]).ravel(), prog.Na.ravel(),
+        (flexion / prog.arm).ravel(), (flexion / -prog.flexor_arm).ravel(),
+        (-prog.Ma[:, 1] / prog.arm).ravel(), prog.G.ravel(), lay.constants])
+    A = sp.csc_matrix((values[lay.order], lay.indices, lay.indptr), shape=lay.shape, copy=True)
+    A.eliminate_zeros()  # as from the dense matrix: the solver sees the same program
+    at = lay.at
+    b = np.zeros(lay.shape[0])
+    b[:6] = prog.b
+    b[at["N"]:at["t"]] = -prog.N0
+    b[at["g+"]:at["g-"]] = -prog.M0[:, 0] / prog.arm
+    b[at["g-"]:at["normal"]] = -prog.M0[:, 0] / -prog.flexor_arm
+    b[at["soc"] + 2:at["friction"]:3] = prog.M0[:, 1] / prog.arm
+    b[at["cap"]:at["G"]] = [c for _, c in prog.caps]
+    b[at["G"]:] = prog.h
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    solver = clarabel.DefaultSolver(sp.triu(sp.csc_matrix(P), format="csc"), q,
-                                    sp.csc_matrix(np.vstack(rows)), np.concatenate(rhs),
-                                    cones, settings)
+    solver = clarabel.DefaultSolver(lay.P, lay.q, A, b, lay.cones, settings)
     sol = solver.solve()
     status = clarabel.SolverStatus
     if sol.status in (status.Solved, status.AlmostSolved):
@@ -227,17 +265,38 @@ def solve_program(prog: PushProgram) -> ProgramSolution | None:
     raise NumericalError(f"the pushes' cone program failed ({sol.status})")
 
 
-def _level_parts(weights, point, force, moment, nodes, axes):
-    """What each of ``L`` loads (``(n, L, 3)``, carried to the nodes by ``weights
-    (n, L, 25)``) gives every disc level: compression ``(n, K, L)`` N and bending moment
-    vector ``(n, K, L, 3)`` N·m (about the level's lower node, its axial part removed)."""
-    above = np.flip(np.cumsum(np.flip(weights, -1), -1), -1)[..., 1:_LEVELS + 1]
-    x_axis = axes[:, :_LEVELS, 0]                                      # (n, K, 3)
-    lever = point[:, :, None] - nodes[:, None, :_LEVELS]               # (n, L, K, 3)
-    m = above[..., None] * (moment[:, :, None] + np.cross(lever, force[:, :, None]))
-    compression = -above * np.einsum("nlj,nkj->nlk", force, x_axis)
-    m -= np.einsum("nlkj,nkj->nlk", m, x_axis)[..., None] * x_axis[:, None]
-    return compression.transpose(0, 2, 1), m.transpose(0, 2, 1, 3)
+def _above(weights: np.ndarray) -> np.ndarray:
+    """``(n, L, K)`` share of each load carried through each disc level: the sum of its
+    ``weights (n, L, 25)`` on the nodes above the level."""
+    return np.flip(np.cumsum(np.flip(weights, -1), -1), -1)[..., 1:_LEVELS + 1]
+
+
+def _disc_loads(force: np.ndarray, moment: np.ndarray, axes: np.ndarray) -> tuple:
+    """Compression ``(n, K, ...)`` N and bending moment vector ``(n, K, ..., 3)`` N·m
+    (axial part removed) of forces and moments ``(n, K, ..., 3)`` (world, moments about
+    each level's lower node) through the disc levels."""
+    x_axis = axes[:, :_LEVELS, 0]
+    x_axis = x_axis.reshape(x_axis.shape[:2] + (1,) * (force.ndim - 3) + (3,))
+    return (-np.sum(force * x_axis, axis=-1),
+            moment - np.sum(moment * x_axis, axis=-1)[..., None] * x_axis)
+
+
+def _level_totals(weights, point, force, moment, nodes, axes) -> tuple:
+    """What ``L`` loads (``(n, L, 3)``, carried to the nodes by ``weights (n, L, 25)``)
+    give every disc level together: compression ``(n, K)`` N and bending moment vector
+    ``(n, K, 3)`` N·m (about the level's lower node)."""
+    w = nodal_wrenches(_above(weights), point, force, moment, nodes[:, :_LEVELS])
+    return _disc_loads(w[..., :3], w[..., 3:], axes)
+
+
+def _level_parts(weights, point, directions, nodes, axes) -> tuple:
+    """What each of ``L`` unit forces along ``directions (n, L, 3)`` at ``point (n, L,
+    3)``, carried by ``weights (n, L, 25)``, gives every disc level: compression ``(n, K,
+    L)`` N per N and bending moment vector ``(n, K, L, 3)`` N·m per N."""
+    above = _above(weights)[..., None].swapaxes(1, 2)                 # (n, K, L, 1)
+    lever = point[:, None] - nodes[:, :_LEVELS, None]                  # (n, K, L, 3)
+    return _disc_loads(above * directions[:, None],
+                       above * np.cross(lever, directions[:, None]), axes)
 
 
 def _sagittal_lateral(moment: np.ndarray, axes: np.ndarray) -> np.ndarray:
@@ -320,10 +379,8 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
     b = -np.concatenate([f_app, m_app], axis=1)
     Ax = _wrench_columns(U, P)
     superior = axes[:, VERTEBRAE.index("T1"), 0]
-    on_arm = {side: np.isin(seg, ARM_SEGMENT_IDS[side]) for side in SIDES}
-    a = {side: np.einsum("nj,nj->n", applied.select(np.isin(
-        np.arange(len(SEGMENTS)), ARM_SEGMENT_IDS[side])).force.sum(axis=1), superior)
-        for side in SIDES}  # each arm's net force on the trunk along T1's axis, N
+    on_arm = {side: ARM_MASK[side][seg] for side in SIDES}
+    a = {side: arm_net_force(applied, side, superior) for side in SIDES}  # N, along T1
     g = {side: np.einsum("rj,nj->nr", U, superior) * on_arm[side] for side in SIDES}
     pushed = [side for side in SIDES if on_arm[side].any()]
     x = np.zeros((n, len(U)))
@@ -334,11 +391,11 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
     for choice in product((True, False), repeat=len(pushed)):
         toward = {side: a[side] > 0.0 for side in SIDES} | dict(
             zip(pushed, (np.full(n, c) for c in choice), strict=True))
-        N0, B0 = _level_parts(spine_weights(applied.segment, toward), applied.point,
-                              applied.force, applied.moment, nodes, axes)
-        N0, B0 = N0.sum(-1), _sagittal_lateral(B0.sum(-2), axes)
+        N0, B0 = _level_totals(spine_weights(applied.segment, toward), applied.point,
+                               applied.force, applied.moment, nodes, axes)
+        B0 = _sagittal_lateral(B0, axes)
         Na, Ba = _level_parts(spine_weights(seg, toward), P, np.broadcast_to(U, P.shape),
-                              np.zeros_like(P), nodes, axes)
+                              nodes, axes)
         Ba = _sagittal_lateral(Ba, axes)
         sign = np.array([-1.0 if c else 1.0 for c in choice])  # toward the head: a + g x > 0
         for k in range(n):
@@ -350,9 +407,9 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
             if sol is not None and sol.objective < best[k]:
                 best[k], x[k] = sol.objective, sol.x / _KN
     start = np.cumsum([0] + [len(r) for r in rows])
-    for i, j in zip(start[:-1], start[1:]):  # a push pressed by less than 1 mN is none
+    for i, j in zip(start[:-1], start[1:], strict=True):  # a push under 1 mN is none
         x[:, i:j] *= (x[:, i] > 1e-3)[:, None]
     force = np.stack([np.einsum("nr,rj->nj", x[:, a_:b_], U[a_:b_])
-                      for a_, b_ in zip(start[:-1], start[1:])], axis=1)
+                      for a_, b_ in zip(start[:-1], start[1:], strict=True)], axis=1)
     balanced = np.isfinite(best)
     return PushSolution(force, balanced)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..names import ARM_SEGMENTS, LEG_SEGMENTS, SEGMENTS, SIDES, VERTEBRAE
+from .applied import Wrenches
 
 N_LEVELS = len(VERTEBRAE) + 1
 
@@ -25,17 +26,18 @@ THORACIC_GROUP = np.array([VERTEBRAE.index(v) + 1 for v in ("T1", "T2", "T3")])
 CERVICAL_GROUP = np.array([VERTEBRAE.index(v) + 1 for v in ("C3", "C4", "C5", "C6", "C7")])
 ARM_NODES = np.concatenate([THORACIC_GROUP, CERVICAL_GROUP])
 
-ARM_SEGMENT_IDS = {s: np.array([SEGMENTS.index(f"{a}_{s}") for a in ARM_SEGMENTS])
-                   for s in SIDES}
+#: Boolean segment masks ``(44,)`` of each arm's segments.
+ARM_MASK = {s: np.isin(SEGMENTS, [f"{a}_{s}" for a in ARM_SEGMENTS]) for s in SIDES}
 LOWER_BODY = np.array([name == "pelvis" or name.rsplit("_", 1)[0] in LEG_SEGMENTS
                        for name in SEGMENTS])
-ON_SPINE = ~LOWER_BODY
 
 
-def arm_toward_head(net_force: np.ndarray, superior: np.ndarray) -> np.ndarray:
-    """True where an arm's net force on the trunk ``(n, 3)`` points toward the head
-    (positive along T1's superior axis ``(n, 3)``)."""
-    return np.einsum("nk,nk->n", net_force, superior) > 0.0
+def arm_net_force(applied: Wrenches, side: str, axis: np.ndarray) -> np.ndarray:
+    """``(n,)`` net force (N) of the wrenches on arm ``side`` along ``axis (n, 3)``: with
+    T1's superior axis, positive where the arm's net force on the trunk points toward
+    the head."""
+    return np.einsum("nk,nk->n", applied.force[:, ARM_MASK[side][applied.segment]].sum(axis=1),
+                     axis)
 
 
 def spine_weights(segments: np.ndarray, toward_head: dict[str, np.ndarray]) -> np.ndarray:
@@ -62,10 +64,10 @@ def spine_weights(segments: np.ndarray, toward_head: dict[str, np.ndarray]) -> n
 
 def nodal_wrenches(weights: np.ndarray, point: np.ndarray, force: np.ndarray,
                    moment: np.ndarray, nodes: np.ndarray) -> np.ndarray:
-    """Nodal forces and moments ``(n, 25, 6)`` (global, N and N·m) equivalent to the
-    weighted wrenches: each node ``j`` gets ``w F`` and ``w (M + (p - x_j) × F)``."""
+    """Nodal forces and moments ``(n, J, 6)`` (global, N and N·m) equivalent to ``L``
+    weighted wrenches (``weights (n, L, J)``; ``point``, ``force``, ``moment (n, L, 3)``)
+    at ``nodes (n, J, 3)`` (the spine's 25, the lower body's 9): node ``j`` gets ``f_j =
+    Σ w F`` and ``Σ w (M + (p - x_j) × F) = Σ w (M + p × F) - x_j × f_j``."""
     f = np.einsum("nlj,nlk->njk", weights, force)
-    arm = point[:, :, None, :] - nodes[:, None, :, :]  # (n, L, 25, 3)
-    m = np.einsum("nlj,nljk->njk", weights, np.cross(arm, force[:, :, None, :])
-                  + moment[:, :, None, :])
-    return np.concatenate([f, m], axis=-1)
+    m = np.einsum("nlj,nlk->njk", weights, moment + np.cross(point, force))
+    return np.concatenate([f, m - np.cross(nodes, f)], axis=-1)
