@@ -111,6 +111,9 @@ _BRANCH_MEMBERS = np.array([[name in part for name in SEGMENTS] for part in _BRA
 #: only the relative stiffness matters, and only where supports make it indeterminate.
 _LIMB_RADIUS = 0.02
 _LIMB_E = 1.0e9
+#: Largest number of spine solves while the arm-load group settles: a support on an arm
+#: can flip the arm's net force on the trunk, and with it the group (T1-T3 or C3-C7)
+#: that carries the arm's loads; postures still flipping after this many get a warning.
 _ARM_ITERATIONS = 4
 #: Shear stiffness of a sticking contact, N/m per point (skin, tissue and upholstery
 #: under it): a model assumption (U). Sticking points on one segment share a
@@ -146,8 +149,10 @@ class Evaluation:
     Pa and ``compression (n, 25)`` N, ``bending (n, 25)`` N·m at the spinal levels;
     ``supports``: one :class:`SupportResult` each (spine-borne ones first, then those on
     pelvis and legs, then the pushes, kind ``push``); ``E (n,)`` the
-    relaxed modulus, Pa, with ``binding (n,)``; ``warnings``: range-of-motion and load
-    warnings (strings carry the posture index).
+    relaxed modulus, Pa, with ``binding (n,)`` what stopped the relaxation (one of
+    :data:`harsim_opt.fem.relaxation.BINDINGS`, or ``"fixed"`` for a given modulus);
+    ``warnings``: range-of-motion and load warnings (strings carry the posture index);
+    ``flexion`` and ``lateral`` are the sagittal and lateral parts of the bending.
     """
 
     q: np.ndarray
