@@ -74,14 +74,19 @@ def test_extension_moments_meet_the_flexor_arm_in_sided_models_only():
 
 @given(st.floats(-2000, 2000), st.floats(-300, 300), st.floats(-300, 300))
 def test_the_muscle_pull_is_continuous_and_grows_with_the_moment(N, My, Mz):
-    """The equivalent muscle's pull is >= 0, equal on either side of M_y = 0 at the
-    limit, and does not fall when either moment grows in magnitude."""
-    f = muscle_force(My, Mz)
+    """The equivalent muscle's pull (two-sided, as ``sided``) is >= 0, equal on either side
+    of M_y = 0 at the limit, and does not fall when either moment grows in magnitude;
+    without a flexor arm it is the paper's |M|/d."""
+    def pull(a, b):
+        return muscle_force(a, b, flexor_arm=FLEXOR_MOMENT_ARM)
+
+    f = pull(My, Mz)
     assert f >= 0.0
-    assert muscle_force(1e-9, Mz) == pytest.approx(muscle_force(-1e-9, Mz), abs=1e-6)
-    assert muscle_force(My * 1.1, Mz) >= f - 1e-9
-    assert muscle_force(My, Mz * 1.1) >= f - 1e-9
-    assert disc_compression(N, My, Mz) == pytest.approx(N + f)
+    assert pull(1e-9, Mz) == pytest.approx(pull(-1e-9, Mz), abs=1e-6)
+    assert pull(My * 1.1, Mz) >= f - 1e-9
+    assert pull(My, Mz * 1.1) >= f - 1e-9
+    assert disc_compression(N, My, Mz, flexor_arm=FLEXOR_MOMENT_ARM) == pytest.approx(N + f)
+    assert muscle_force(My, Mz) == pytest.approx(np.hypot(My, Mz) / HARSIM_MOMENT_ARM)
 
 
 def test_a_per_level_model_without_areas_is_an_input_error():

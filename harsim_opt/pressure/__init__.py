@@ -57,18 +57,19 @@ NACHEMSON_K = 1.5
 
 
 def muscle_force(flexion, lateral=0.0, arm: float = HARSIM_MOMENT_ARM,
-                 flexor_arm: float = FLEXOR_MOMENT_ARM):
+                 flexor_arm: float | None = None):
     """Pull (N) of the one equivalent trunk muscle that balances the bending moment:
     ``hypot(M_y / a, M_z / arm)`` with ``a = arm`` (m) for flexion (``M_y >= 0``, N·m) and
-    ``a = flexor_arm`` (m) for extension; ``M_z`` the lateral moment, N·m. With both arms
-    equal it is ``|M| / arm``."""
+    ``a = flexor_arm`` (m; None: ``arm``, the paper's relation) for extension; ``M_z`` the
+    lateral moment, N·m. With both arms equal it is ``|M| / arm``."""
+    flexor_arm = arm if flexor_arm is None else flexor_arm
     flexion = np.asarray(flexion, float)
     sagittal = np.where(flexion >= 0.0, flexion / arm, -flexion / flexor_arm)
     return np.hypot(sagittal, np.asarray(lateral, float) / arm)
 
 
 def disc_compression(compression, flexion, lateral=0.0, arm: float = HARSIM_MOMENT_ARM,
-                     flexor_arm: float = FLEXOR_MOMENT_ARM):
+                     flexor_arm: float | None = None):
     """Disc compression N + F_m (N) under the equivalent muscle (:func:`muscle_force`)."""
     return np.asarray(compression, float) + muscle_force(flexion, lateral, arm, flexor_arm)
 

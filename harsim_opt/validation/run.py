@@ -112,7 +112,7 @@ def fit_calibrated(compression, flexion, lateral, measured, area: float,
     N, y = np.asarray(compression, float), np.asarray(measured, float) * 1e6
 
     def residual(v):
-        return v[0] * disc_compression(N, flexion, lateral, v[1], flexor_arm or v[1]) / area - y
+        return v[0] * disc_compression(N, flexion, lateral, v[1], flexor_arm) / area - y
 
     fit = least_squares(residual, [1.0, HARSIM_MOMENT_ARM], x_scale=[1.0, 0.01],
                         bounds=([0.0, 1e-3], [np.inf, 1.0]))
@@ -195,7 +195,7 @@ def _calibrate(cases: pd.DataFrame, model: PressureModel) -> dict:
     flexor = None if model.flexor_arm == model.arm else model.flexor_arm
 
     def predict(k, d, i=slice(None)):
-        return k * disc_compression(N[i], My[i], Mz[i], d, flexor or d) / area / 1e6
+        return k * disc_compression(N[i], My[i], Mz[i], d, flexor) / area / 1e6
 
     k, d = fit_calibrated(N, My, Mz, y, area, flexor)
     cases["pred_calibrated_MPa"] = predict(k, d)
