@@ -138,6 +138,10 @@ def _add_validate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cases", default="studies/validation",
                    help="folder of validation case files (default studies/validation)")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    p.add_argument("--pressure-model", default="harsim",
+                   help="the model the cases are evaluated with and whose table leads: "
+                        "harsim (default), sided or physiological; every model's figures "
+                        "are printed")
     p.add_argument("--report", metavar="PATH",
                    help="also write the comparison as an interactive page (with each "
                         "case's posture)")
@@ -148,7 +152,7 @@ def _cmd_validate(args) -> int:
     from .validation.report import format_validation, write_validation_report
     from .validation.run import run_validation
 
-    result = run_validation(args.cases)
+    result = run_validation(args.cases, main_model=args.pressure_model)
     print(json.dumps(result.to_dict(), indent=2) if args.json else format_validation(result))
     if args.report:  # after the table: a report that cannot be written loses nothing
         sys.stdout.flush()

@@ -133,3 +133,19 @@ def test_a_folder_without_table2_cases_is_refused(tmp_path, capsys):
     code = main(["validate", "--cases", str(tmp_path)])
     err = capsys.readouterr().err
     assert code == 2 and "no case of Table 2" in err and "Traceback" not in err
+
+
+def test_validate_with_another_main_model(capsys):
+    """--pressure-model chooses the model the cases are evaluated with and whose figures
+    lead (sided: body lifting's extension moment on the abdominal wall); a model that does
+    not exist is an input error with status 2."""
+    assert main(["validate", "--cases", str(CASES), "--json",
+                 "--pressure-model", "sided"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["model"] == "sided"
+    by_case = {c["case"]: c for c in data["cases"]}
+    assert by_case[10]["predicted_MPa"] == by_case[10]["predicted_by_model_MPa"]["sided"]
+    assert by_case[10]["predicted_MPa"] < by_case[10]["predicted_by_model_MPa"]["harsim"]
+    assert data["mae_MPa"] == data["models"]["sided"]["mae_MPa"]
+    assert main(["validate", "--cases", str(CASES), "--pressure-model", "nope"]) == 2
+    assert "pressure_model = 'nope'" in capsys.readouterr().err

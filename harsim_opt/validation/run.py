@@ -15,6 +15,7 @@ one, and it is not used outside the validation.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,6 +34,7 @@ from ..pressure import (
     disc_areas,
     disc_compression,
     intradiscal_pressure,
+    pressure_model,
 )
 from ..scenario import evaluate_scenario, load_scenario
 from .compare import table3_comparison, table4_comparison
@@ -121,7 +123,12 @@ def fit_calibrated(compression, flexion, lateral, measured, area: float,
 
 def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "harsim"
                    ) -> ValidationResult:
-    """Evaluate every case file in ``folder`` and compare with the published values."""
+    """Evaluate every case file in ``folder`` and compare with the published values.
+
+    ``main_model`` is the pressure model the cases are evaluated with (pushes relieve its
+    disc compression) and whose figures lead; the other models' pressures are read from
+    the same loads."""
+    pressure_model(main_model)
     folder = Path(folder)
     if not folder.is_dir():
         raise InputError("validation folder", str(folder),
@@ -134,6 +141,8 @@ def run_validation(folder: str | Path = DEFAULT_FOLDER, *, main_model: str = "ha
     rows, case2, thoracic, views = [], None, None, []
     for path in files:
         scenario = load_scenario(path)
+        scenario = dataclasses.replace(
+            scenario, options={**scenario.options, "pressure_model": main_model})
         meta = scenario.validation or {}
         sk = build_skeleton(scenario.subject)
         ev, _ = evaluate_scenario(scenario, sk)
