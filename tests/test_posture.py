@@ -41,6 +41,7 @@ from harsim_opt.posture import (
 )
 from harsim_opt.posture.fastkin import Kinematics
 from harsim_opt.posture.qp import OsqpSolver, Pattern
+from harsim_opt.posture.resolve import resolve_task
 
 
 @pytest.fixture(scope="module")
@@ -173,6 +174,16 @@ def test_strategies_merge_and_resolve():
     assert resolve_strategy(None) is None
     with pytest.raises(InputError):
         resolve_strategy("cartwheel")
+
+
+def test_one_handed_strategies_drop_only_the_free_hands_targets(sk):
+    task = Task(targets=(HandTarget("grip_l", [0.4, 0.2, 1.0]),
+                         HandTarget("chest", [0.3, 0.0, 1.3])))
+    both = resolve_task(sk, task, Workplace(), None)
+    assert [t.label for t in both.targets] == ["grip_l", "chest"] and both.notes == ()
+    one = resolve_task(sk, task, Workplace(), "one-handed")
+    assert [t.label for t in one.targets] == ["chest"]
+    assert one.notes == ("target grip_l dropped: one-handed with the r hand",)
 
 
 def test_unknown_references_raise_input_errors(sk):

@@ -189,6 +189,20 @@ def _thorax_tilt(pitch: float, flexion: np.ndarray) -> float:
     return pitch + float(flexion[:_T2 + 1].sum())
 
 
+#: Anatomical points that belong to the arms (the rest of the limbs' belong to the legs).
+_ARM_POINTS = ("sc", "ac", "gh", "elbow", "wrist", "fingertip", "grip")
+#: Limb segments per side: (segment, proximal point, distal point).
+_LIMB_SEGMENTS = (("clavicle", "sc", "ac"), ("scapula", "ac", "gh"),
+                  ("upper_arm", "gh", "elbow"), ("forearm", "elbow", "wrist"),
+                  ("hand", "wrist", "fingertip"), ("thigh", "hip", "knee"),
+                  ("shank", "knee", "ankle"), ("foot", "ankle", "mtp"), ("toes", "mtp", "toe"))
+
+
+def _is_arm(point: str) -> bool:
+    """Whether an anatomical point (``"elbow_l"``) lies on an arm."""
+    return point.split("_")[0] in _ARM_POINTS
+
+
 def build_skeleton(subject: Subject) -> Skeleton:
     """Scale and assemble the whole-body model of ``subject``.
 
@@ -200,6 +214,39 @@ def build_skeleton(subject: Subject) -> Skeleton:
     anatomical position of neutral standing, so every limb angle is zero there.
     """
     dims = dimensions(subject)
+    s1, spine, heights, pitch_st = _spine_points(dims)
+
+    # anatomical (neutral standing, world-aligned) limb geometry -> zero pose
+    arm_rot = _ry(-_thorax_tilt(pitch_st, P.NEUTRAL_SPINE_FLEXION["standing"]))
+    leg_rot = _ry(-pitch_st)
+    anchor = spine[_T2 + 1]  # the T1/T2 level, top of T2
+    anat = {k: v for side in SIDES for k, v in _anatomical_points(dims, side).items()}
+    points = {"spine": spine}
+    for k, v in anat.items():
+        points[k] = anchor + arm_rot @ v if _is_arm(k) else leg_rot @ v
+
+    joints = _joint_axes(points, arm_rot, leg_rot)
+    tree = build_tree(joints, N_DOF)
+    origin, tip = _segment_ends(spine, s1, anat)
+    seg_row, offset = _segment_offsets(tree, joints, origin, points, arm_rot, leg_rot)
+    neutral = {kind: _neutral_posture(spine, dims, kind, pitch_st)
+               for kind in P.NEUTRAL_SPINE_FLEXION}
+    tip["head"] = _head_tip(tree, seg_row[SEGMENT_INDEX["head"]], neutral["standing"], spine,
+                            dims.stature)
+    tip_local = np.array([tip[s] - origin[s] for s in SEGMENTS])
+
+    mass = segment_masses(subject)
+    com_local, inertia = _inertial(subject, tip_local, heights, mass, anat, origin)
+    landmarks = _landmarks(anat, origin, tip_local, points)
+    return Skeleton(subject, tree, seg_row, offset, ancestors(tree), mass, com_local,
+                    inertia, tip_local, landmarks, neutral)
+
+
+def _spine_points(dims) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The straight spine of the zero pose: S1 (3,) and the nodes S1 ... C0/C1 (25, 3) in
+    the pelvis frame and the element heights (24,), m; and the pelvic tilt of neutral
+    standing, rad. The reference element heights are scaled so that C7/T1 stands at the
+    cervicale height in neutral standing."""
     H = dims.stature
     rho = P.PELVIC_RADIUS * H
     s1 = rho * np.array([-np.sin(P.PELVIC_INCIDENCE), 0.0, np.cos(P.PELVIC_INCIDENCE)])
@@ -213,91 +260,84 @@ def build_skeleton(subject: Subject) -> Skeleton:
     kappa = (dims.cervicale_height - hip_height - (tilt @ s1)[2]) / c7
     heights = kappa * raw
     spine = s1 + np.cumsum(np.vstack([np.zeros(3), heights[:, None] * _Z]), axis=0)
+    return s1, spine, heights, pitch_st
 
-    # anatomical (neutral standing, world-aligned) limb geometry -> zero pose
-    arm_rot = _ry(-_thorax_tilt(pitch_st, flex_st))
-    leg_rot = _ry(-pitch_st)
-    anchor = spine[_T2 + 1]  # the T1/T2 level, top of T2
-    anat: dict[str, np.ndarray] = {}
-    hip_half = 0.5 * P.HIP_CENTRES_OVER_HIP_BREADTH * dims.hip_breadth
-    for side, s in zip(SIDES, (1.0, -1.0), strict=True):
-        sc = H * np.array([P.STERNOCLAVICULAR_ANTERIOR, s * P.STERNOCLAVICULAR_LATERAL,
-                           -P.STERNOCLAVICULAR_BELOW_T1T2])
-        ac = np.array([sc[0] - P.ACROMION_POSTERIOR * H, s * dims.biacromial_breadth / 2,
-                       sc[2] + P.ACROMION_SUPERIOR * H])
-        gh = ac - P.GLENOHUMERAL_BELOW_ACROMION * H * _Z
-        elbow = gh - dims.upper_arm * _Z
-        wrist = elbow - dims.forearm * _Z
-        anat.update({f"sc_{side}": sc, f"ac_{side}": ac, f"gh_{side}": gh,
-                     f"elbow_{side}": elbow, f"wrist_{side}": wrist,
-                     f"fingertip_{side}": wrist - dims.hand * _Z,
-                     f"grip_{side}": wrist - P.GRIP_FROM_WRIST * dims.hand * _Z})
-        hip = s * hip_half * _Y
-        knee = hip - dims.thigh * _Z
-        ankle = knee - dims.shank * _Z
-        mtp = ankle + np.array([P.MTP_BEFORE_ANKLE * dims.foot_length, 0.0,
-                                P.MTP_HEIGHT * H - dims.ankle_height])
-        heel = ankle + np.array([-P.HEEL_BEHIND_ANKLE * dims.foot_length, 0.0,
-                                 -dims.ankle_height])
-        anat.update({f"hip_{side}": hip, f"knee_{side}": knee, f"ankle_{side}": ankle,
-                     f"mtp_{side}": mtp, f"heel_{side}": heel,
-                     f"toe_{side}": heel + dims.foot_length * _X,
-                     f"ischium_{side}": H * np.array([-P.ISCHIUM_BEHIND_HIP,
-                                                      s * P.ISCHIUM_LATERAL,
-                                                      -P.ISCHIUM_BELOW_HIP]),
-                     f"seat_{side}": H * np.array([-P.ISCHIUM_BEHIND_HIP,
-                                                   s * P.ISCHIUM_LATERAL,
-                                                   -P.ISCHIUM_BELOW_HIP - P.SEAT_SOFT_TISSUE])})
-    is_arm = {k: k.split("_")[0] in ("sc", "ac", "gh", "elbow", "wrist", "fingertip", "grip")
-              for k in anat}
-    points = {"spine": spine}
-    for k, v in anat.items():
-        points[k] = anchor + arm_rot @ v if is_arm[k] else leg_rot @ v
 
-    joints = _joint_axes(points, arm_rot, leg_rot)
-    tree = build_tree(joints, N_DOF)
-    names = [j.name for j in joints]
-    zero_frames = forward(tree, np.zeros((1, N_DOF)))[0]
-    driver = _segment_driver()
+def _anatomical_points(dims, side: str) -> dict[str, np.ndarray]:
+    """One side's arm and leg joint centres and landmarks in the anatomical position
+    (neutral standing, world-aligned), m: arm points relative to the T1/T2 level, leg,
+    ischium and seat points relative to the pelvis origin. Keys end in ``_{side}``."""
+    H = dims.stature
+    s = 1.0 if side == "l" else -1.0
+    sc = H * np.array([P.STERNOCLAVICULAR_ANTERIOR, s * P.STERNOCLAVICULAR_LATERAL,
+                       -P.STERNOCLAVICULAR_BELOW_T1T2])
+    ac = np.array([sc[0] - P.ACROMION_POSTERIOR * H, s * dims.biacromial_breadth / 2,
+                   sc[2] + P.ACROMION_SUPERIOR * H])
+    gh = ac - P.GLENOHUMERAL_BELOW_ACROMION * H * _Z
+    elbow = gh - dims.upper_arm * _Z
+    wrist = elbow - dims.forearm * _Z
+    hip = s * (0.5 * P.HIP_CENTRES_OVER_HIP_BREADTH * dims.hip_breadth) * _Y
+    knee = hip - dims.thigh * _Z
+    ankle = knee - dims.shank * _Z
+    mtp = ankle + np.array([P.MTP_BEFORE_ANKLE * dims.foot_length, 0.0,
+                            P.MTP_HEIGHT * H - dims.ankle_height])
+    heel = ankle + np.array([-P.HEEL_BEHIND_ANKLE * dims.foot_length, 0.0,
+                             -dims.ankle_height])
+    ischium = H * np.array([-P.ISCHIUM_BEHIND_HIP, s * P.ISCHIUM_LATERAL, -P.ISCHIUM_BELOW_HIP])
+    seat = H * np.array([-P.ISCHIUM_BEHIND_HIP, s * P.ISCHIUM_LATERAL,
+                         -P.ISCHIUM_BELOW_HIP - P.SEAT_SOFT_TISSUE])
+    pts = {"sc": sc, "ac": ac, "gh": gh, "elbow": elbow, "wrist": wrist,
+           "fingertip": wrist - dims.hand * _Z,
+           "grip": wrist - P.GRIP_FROM_WRIST * dims.hand * _Z,
+           "hip": hip, "knee": knee, "ankle": ankle, "mtp": mtp, "heel": heel,
+           "toe": heel + dims.foot_length * _X, "ischium": ischium, "seat": seat}
+    return {f"{k}_{side}": v for k, v in pts.items()}
 
-    # segment origin and distal end, anatomical coordinates for limbs
+
+def _segment_ends(spine, s1, anat) -> tuple[dict, dict]:
+    """Each segment's origin (proximal joint) and distal end, m: trunk segments in the zero
+    pose, limb segments in anatomical coordinates (the head's end is added by
+    :func:`_head_tip`)."""
     origin: dict[str, np.ndarray] = {"pelvis": np.zeros(3), "head": spine[-1]}
     tip: dict[str, np.ndarray] = {"pelvis": s1}
-    rot = {"pelvis": np.eye(3), "head": np.eye(3)}
     for k, v in enumerate(VERTEBRAE):
-        origin[v], tip[v], rot[v] = spine[k], spine[k + 1], np.eye(3)
+        origin[v], tip[v] = spine[k], spine[k + 1]
     for side in SIDES:
-        for seg, a, b in [("clavicle", "sc", "ac"), ("scapula", "ac", "gh"),
-                          ("upper_arm", "gh", "elbow"), ("forearm", "elbow", "wrist"),
-                          ("hand", "wrist", "fingertip"), ("thigh", "hip", "knee"),
-                          ("shank", "knee", "ankle"), ("foot", "ankle", "mtp"),
-                          ("toes", "mtp", "toe")]:
+        for seg, a, b in _LIMB_SEGMENTS:
             name = f"{seg}_{side}"
             origin[name], tip[name] = anat[f"{a}_{side}"], anat[f"{b}_{side}"]
-            rot[name] = arm_rot if is_arm[f"{a}_{side}"] else leg_rot
+    return origin, tip
 
-    standing = _neutral_posture(spine, dims, "standing", pitch_st)
-    frames_st = forward(tree, standing[None])[0]
-    c0 = frames_st[tree.joint_row[names.index(driver["head"])]][:3, 3]
-    tip["head"] = spine[-1] + (H - c0[2]) * _Z  # stature closure
 
+def _segment_offsets(tree: DHTree, joints: list[JointAxis], origin: dict, points: dict,
+                     arm_rot: np.ndarray, leg_rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each segment's DH row (44,) and the constant transform from that row's frame to the
+    segment frame (44, 4, 4), read off the zero pose: there trunk segment frames are
+    world-aligned at their ``origin``, limb segment frames turned with their limb
+    (``arm_rot``, ``leg_rot``) at their proximal joint's zero-pose ``points``."""
+    names = [j.name for j in joints]
+    driver = _segment_driver()
+    proximal = {f"{seg}_{side}": f"{a}_{side}" for side in SIDES for seg, a, _ in _LIMB_SEGMENTS}
+    zero_frames = forward(tree, np.zeros((1, N_DOF)))[0]
     seg_row = np.array([tree.joint_row[names.index(driver[s])] for s in SEGMENTS])
     offset = np.empty((len(SEGMENTS), 4, 4))
     for i, s in enumerate(SEGMENTS):
         world = np.eye(4)
-        world[:3, :3] = rot[s]
-        world[:3, 3] = (anchor + arm_rot @ origin[s] if rot[s] is arm_rot
-                        else leg_rot @ origin[s] if rot[s] is leg_rot else origin[s])
+        if s in proximal:
+            world[:3, :3] = arm_rot if _is_arm(proximal[s]) else leg_rot
+            world[:3, 3] = points[proximal[s]]
+        else:
+            world[:3, 3] = origin[s]
         offset[i] = np.linalg.inv(zero_frames[seg_row[i]]) @ world
-    tip_local = np.array([tip[s] - origin[s] for s in SEGMENTS])
+    return seg_row, offset
 
-    mass = segment_masses(subject)
-    com_local, inertia = _inertial(subject, tip_local, heights, mass, anat, origin)
-    landmarks = _landmarks(anat, origin, tip_local, points)
-    neutral = {kind: standing if kind == "standing" else
-               _neutral_posture(spine, dims, kind, pitch_st) for kind in P.NEUTRAL_SPINE_FLEXION}
-    return Skeleton(subject, tree, seg_row, offset, ancestors(tree), mass, com_local,
-                    inertia, tip_local, landmarks, neutral)
+
+def _head_tip(tree: DHTree, head_row: int, standing: np.ndarray, spine: np.ndarray,
+              stature: float) -> np.ndarray:
+    """The vertex in the zero pose, m: above C0/C1 by what closes the stature in neutral
+    ``standing`` (the head moves with DH row ``head_row``)."""
+    c0 = forward(tree, standing[None])[0][head_row][:3, 3]
+    return spine[-1] + (stature - c0[2]) * _Z
 
 
 def _inertial(subject, tip_local, heights, mass, anat, origin):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from itertools import chain
 
 import numpy as np
 import scipy.linalg
@@ -25,6 +26,7 @@ from .reduced import ReducedMap
 from .resolve import ResolvedTask
 from .result import PosturePrediction
 from .settings import DEFAULT_WEIGHTS, Settings
+from .strategies import Strategy
 
 #: Where the ischia sit on a seat pan, in front of its rear edge, m (model assumption:
 #: about 13 cm, capped at half the pan depth).
@@ -64,27 +66,7 @@ class TaskProblem:
     def __init__(self, sk: Skeleton, rmap: ReducedMap, res: ResolvedTask, settings: Settings,
                  kinematics: Kinematics | None = None):
         self.sk, self.rmap, self.res, self.set = sk, rmap, res, settings
-        points: list[BodyPoint] = []
-
-        def add(bp: BodyPoint) -> int:
-            points.append(bp)
-            return len(points) - 1
-
-        self.i_target = [add(t.point) for t in res.targets]
-        self.i_rest = [add(r.point) for r in res.rests]
-        self.i_thigh = [(add(a), add(b)) for _, a, b in res.thigh_hands]
-        self.i_feet = [add(bp) for bp, _ in res.feet]
-        self.i_hold = [add(body_point(sk, f"grip_{h}")) for h in res.hold[2]] if res.hold else []
-        pen = []
-        for k, ob in enumerate(res.obstacles):
-            for _, bp in penetration_points(sk, ob.groups):
-                pen.append((k, add(bp), bp.thickness, f"{bp.name} in {ob.label}"))
-        self.pen = pen
-        self.points = points
-        self.seg = np.array([segment_index(bp.segment) for bp in points], int)
-        self.local = np.array([bp.local for bp in points]).reshape(-1, 3)
-        self.rows = np.concatenate([sk.segment_row[self.seg], sk.segment_row]).astype(int)
-        self.K = len(points)
+        self._index_points()
         self.kin = kinematics if kinematics is not None else Kinematics(sk)
         self.on = self.kin.on(self.seg)
         #: multiplier estimates ``y`` per task term (augmented Lagrangian shifts: the
@@ -103,52 +85,91 @@ class TaskProblem:
         nz = (rmap.S != 0).astype(float)
         self.dep = (self.on @ nz) > 0  # (K, n)
         self.dep_com = nz[self.kin.moves_segment.any(axis=1)].any(axis=0)
-
-        # rests that bear weight join the support polygon (not those that only place a
-        # part, ``support = false``: they carry nothing)
-        self.i_bearing = [j for j, r in enumerate(res.rests)
-                          if r.support and r.surface.normal[2] >= settings.balance_min_normal_z]
-        n_poly = sum(not bp.name.startswith("mtp") for bp, _ in res.feet) + len(self.i_bearing)
-        self.poly_capacity = max(n_poly, 4) if n_poly else 0
-        self.i_optional = [j for j, r in enumerate(res.rests) if not r.required]
-
-        # weights, references, bounds
-        strat = res.strategy
-        sources = ([strat.weights] if strat else []) + [settings.weights, DEFAULT_WEIGHTS]
-        self.C = np.array([_lookup(keys, sources, 1.0) for keys in rmap.keys])
-        self.z_ref = np.zeros(rmap.n)
-        lower, upper = rmap.lower.copy(), rmap.upper.copy()
-        self.lower_source = list(rmap.lower_source)
-        self.upper_source = list(rmap.upper_source)
-        if strat:
-            for j, keys in enumerate(rmap.keys):
-                b = _lookup(keys, [strat.bounds], None)
-                if b is None:
-                    continue
-                shift = 0.0 if rmap.names[j].split("_")[0] in ("lumbar", "thoracic",
-                                                                "cervical") \
-                    else rmap.q_neutral[rmap.S[:, j] != 0][0]
-                lo, hi = b
-                if lo is not None and lo - shift > lower[j]:
-                    lower[j] = lo - shift
-                    self.lower_source[j] = f"{rmap.names[j]} (strategy {strat.name})"
-                if hi is not None and hi - shift < upper[j]:
-                    upper[j] = hi - shift
-                    self.upper_source[j] = f"{rmap.names[j]} (strategy {strat.name})"
-                if lower[j] > upper[j]:
-                    lower[j] = upper[j]
-        self.lower, self.upper = lower, upper
-        # limits joining two DOFs, A q <= b, as rows of z (one per leg: the hamstrings)
-        A, self.coupled_b, rows = coupled_limits()
-        self.coupled_A, self.coupled_G = A, A @ rmap.S
-        self.coupled_labels = tuple(f"hamstrings_{dof.rsplit('_', 1)[1]}" for *_, dof in rows)
-        self.largest = np.where(rmap.translation, settings.max_translation_step,
-                                settings.max_rotation_step)
+        self._support()
+        self._limits()
         self._place()
         self._feet_rows()
         #: without bearing rests the support polygon is the feet's, fixed
         self.fixed_edges = (polygon_edges(self.polygon(None), self.poly_capacity)
                             if self.poly_capacity and not self.i_bearing else None)
+
+    def _index_points(self):
+        """The body points of the task's terms, indexed in this order: targets, rests, free
+        hands on thighs (hand, thigh), feet, holding grips and the points kept out of each
+        obstacle (``pen``: obstacle, point, tissue thickness m, label); with their
+        segments, local positions (m) and DH rows."""
+        res, points = self.res, []
+
+        def add(bp: BodyPoint) -> int:
+            points.append(bp)
+            return len(points) - 1
+
+        self.i_target = [add(t.point) for t in res.targets]
+        self.i_rest = [add(r.point) for r in res.rests]
+        self.i_thigh = [(add(a), add(b)) for _, a, b in res.thigh_hands]
+        self.i_feet = [add(bp) for bp, _ in res.feet]
+        self.i_hold = ([add(body_point(self.sk, f"grip_{h}")) for h in res.hold[2]]
+                       if res.hold else [])
+        self.pen = [(k, add(bp), bp.thickness, f"{bp.name} in {ob.label}")
+                    for k, ob in enumerate(res.obstacles)
+                    for _, bp in penetration_points(self.sk, ob.groups)]
+        self.points = points
+        self.seg = np.array([segment_index(bp.segment) for bp in points], int)
+        self.local = np.array([bp.local for bp in points]).reshape(-1, 3)
+        self.rows = np.concatenate([self.sk.segment_row[self.seg],
+                                    self.sk.segment_row]).astype(int)
+        self.K = len(points)
+
+    def _support(self):
+        """The rests that bear weight and join the support polygon (not those that only
+        place a part, ``support = false``: they carry nothing), the polygon's capacity
+        (vertices) and the optional rests."""
+        res = self.res
+        self.i_bearing = [j for j, r in enumerate(res.rests)
+                          if r.support and r.surface.normal[2] >= self.set.balance_min_normal_z]
+        n_poly = sum(not bp.name.startswith("mtp") for bp, _ in res.feet) + len(self.i_bearing)
+        self.poly_capacity = max(n_poly, 4) if n_poly else 0
+        self.i_optional = [j for j, r in enumerate(res.rests) if not r.required]
+
+    def _limits(self):
+        """Discomfort weights and reference, and the bounds of ``z``: the ranges of motion
+        tightened by the strategy's bounds, the limits coupling two DOFs (the hamstrings,
+        ``A q <= b`` as rows of ``z``) and the largest step."""
+        rmap, strat = self.rmap, self.res.strategy
+        sources = ([strat.weights] if strat else []) + [self.set.weights, DEFAULT_WEIGHTS]
+        self.C = np.array([_lookup(keys, sources, 1.0) for keys in rmap.keys])
+        self.z_ref = np.zeros(rmap.n)
+        self.lower, self.upper = rmap.lower.copy(), rmap.upper.copy()
+        self.lower_source = list(rmap.lower_source)
+        self.upper_source = list(rmap.upper_source)
+        if strat:
+            self._strategy_bounds(strat)
+        A, self.coupled_b, rows = coupled_limits()
+        self.coupled_A, self.coupled_G = A, A @ rmap.S
+        self.coupled_labels = tuple(f"hamstrings_{dof.rsplit('_', 1)[1]}" for *_, dof in rows)
+        self.largest = np.where(rmap.translation, self.set.max_translation_step,
+                                self.set.max_rotation_step)
+
+    def _strategy_bounds(self, strat: Strategy):
+        """Tighten ``lower``/``upper`` (and their sources) to the strategy's bounds per
+        joint group, rad or m: the spine's as they are, the others' measured from the
+        neutral; where the two cross, the lower is set to the upper."""
+        rmap, lower, upper = self.rmap, self.lower, self.upper
+        for j, keys in enumerate(rmap.keys):
+            b = _lookup(keys, [strat.bounds], None)
+            if b is None:
+                continue
+            shift = 0.0 if rmap.names[j].split("_")[0] in ("lumbar", "thoracic", "cervical") \
+                else rmap.q_neutral[rmap.S[:, j] != 0][0]
+            lo, hi = b
+            if lo is not None and lo - shift > lower[j]:
+                lower[j] = lo - shift
+                self.lower_source[j] = f"{rmap.names[j]} (strategy {strat.name})"
+            if hi is not None and hi - shift < upper[j]:
+                upper[j] = hi - shift
+                self.upper_source[j] = f"{rmap.names[j]} (strategy {strat.name})"
+            if lower[j] > upper[j]:
+                lower[j] = upper[j]
 
     def _feet_rows(self):
         """The rows of the feet equalities: per foot seven independent equalities fix the
@@ -411,102 +432,11 @@ class TaskProblem:
         """The QP terms linearised at ``z``: task terms as weighted costs with their
         multiplier shifts or, ``exact``, as linearised equalities ``J dz = -e`` (hard
         constraint blocks named as the costs, listed first)."""
-        s, res, n = self.set, self.res, self.rmap.n
-        costs: list[CostTerm] = []
-        blocks: list[ConstraintBlock] = []
-        forces = np.zeros((self.K, 3))  # shifted weighted errors at the points (per m)
-
-        def add(name, J, e, w, mask, at=()):
-            """A task term with its multiplier shift; ``at`` lists (point, B) with the
-            force on the point ``B @ (w e)``."""
-            w = np.broadcast_to(np.asarray(w, float), e.shape).copy()
-            if not exact:
-                e = e + self.shifts.get(name, 0.0) / w
-            costs.append(CostTerm(name, J, e, w, mask))
-            self.force_maps[name] = at
-            self.task_weights[name] = w
-            for i, B in at:
-                forces[i] += B @ (w * e)
-
-        eye = np.eye(3)
-        for t, i in zip(res.targets, self.i_target, strict=True):
-            add(f"target {t.label}", st.J[i, :3], st.points[i] - t.position,
-                s.target_weight * t.weight, self._mask(i, 3), [(i, eye)])
-            if t.orientation is not None:
-                rot = st.frames[self.seg[i], :3, :3]
-                add(f"orientation {t.label}", st.J[i, 3:],
-                    Rotation.from_matrix(rot @ t.orientation.T).as_rotvec(),
-                    s.orientation_weight * t.weight, self._mask(i, 3))
-        for r, i in zip(res.rests, self.i_rest, strict=True):
-            if not r.required:
-                continue
-            # the gap to the surface's plane and, outside the patch (less a margin), the
-            # tangential distance back onto it
-            surf = r.surface
-            axes = np.vstack([surf.normal, surf.tangents])  # (3, 3)
-            loc = surf.local(st.points[i])
-            half = np.asarray(surf.half_extent)
-            inner = half - np.minimum(s.patch_margin, 0.5 * half)
-            out = loc - np.clip(loc, -inner, inner)
-            gain = np.array([1.0, *(out != 0.0)])
-            e = np.array([surf.height(st.points[i]) - r.point.thickness, *out])
-            add(f"rest {r.label}", gain[:, None] * (axes @ st.J[i, :3]), e, s.rest_weight,
-                self._mask(i, 3), [(i, axes.T)])
-        for (label, _, _), (a, b) in zip(res.thigh_hands, self.i_thigh, strict=True):
-            add(f"rest {label}", st.J[a, :3] - st.J[b, :3], st.points[a] - st.points[b],
-                s.rest_weight, self._mask(a, 3) | self._mask(b, 3), [(a, eye), (b, -eye)])
-        if res.feet:
-            rows, heels = self.feet_lin, self.feet_heel
-            G = np.empty((len(self.feet_rows), n))
-            e = np.empty(len(self.feet_rows))
-            G[rows] = np.einsum("rj,rjn->rn", self.feet_dir, st.J[self.feet_point, :3])
-            e[rows] = np.einsum("rj,rj->r", self.feet_dir,
-                                st.points[self.feet_point] - self.feet_target)
-            # roll: d(y_z)/dt = (ω × y)_z = ω_x y_y - ω_y y_x, y the foot's lateral axis
-            y = st.frames[self.seg[heels], :3, 1]
-            G[self.feet_roll] = y[:, 1, None] * st.J[heels, 3] - y[:, 0, None] * st.J[heels, 4]
-            e[self.feet_roll] = y[:, 2]
-            blocks.append(ConstraintBlock("feet on floor", G, -e, -e, self.feet_mask,
-                                          SLACK_GROUPS.index("feet"), self.feet_labels))
-        if self.poly_capacity:
-            normals, corners, used = self.fixed_edges or polygon_edges(self.polygon(st),
-                                                                self.poly_capacity)
-            st.balance_normals = normals
-            G = normals @ st.J_com[:2]
-            lower = s.balance_margin - np.einsum("ij,ij->i", normals, st.com[:2] - corners)
-            lower[used:] = -np.inf
-            G[used:] = 0.0
-            mask = np.broadcast_to(self.dep_com, G.shape)
-            blocks.append(ConstraintBlock("balance", G, lower, np.full(len(G), np.inf), mask,
-                                          SLACK_GROUPS.index("balance"),
-                                          tuple(f"balance edge {k}" for k in range(len(G)))))
-        if self.i_optional:
-            rows = [self.i_rest[j] for j in self.i_optional]
-            surf = [res.rests[j].surface for j in self.i_optional]
-            G = np.array([sf.normal @ st.J[i, :3] for sf, i in zip(surf, rows, strict=True)])
-            lower = np.array([res.rests[j].point.thickness - sf.height(st.points[i])
-                              for j, sf, i in zip(self.i_optional, surf, rows, strict=True)])
-            blocks.append(ConstraintBlock(
-                "optional rests", G, lower, np.full(len(rows), np.inf), self.dep[rows],
-                SLACK_GROUPS.index("rest"),
-                tuple(f"rest {res.rests[j].label}" for j in self.i_optional)))
-        G = self.coupled_G
-        blocks.append(ConstraintBlock("hamstrings", G, np.full(len(G), -np.inf),
-                                      self.coupled_b - self.coupled_A @ st.q, G != 0,
-                                      SLACK_GROUPS.index("hamstrings"), self.coupled_labels))
-        if self.pen:
-            G = np.zeros((len(self.pen), n))
-            lower = np.zeros(len(self.pen))
-            for k, ob in enumerate(res.obstacles):
-                rows = [r for r, (ko, *_) in enumerate(self.pen) if ko == k]
-                idx = np.array([self.pen[r][1] for r in rows])
-                d, nrm = ob.primitive.distance_and_normal(st.points[idx])
-                G[rows] = np.einsum("kj,kjn->kn", nrm, st.J[idx, :3])
-                lower[rows] = np.array([self.pen[r][2] for r in rows]) - d
-            mask = self.dep[[p[1] for p in self.pen]]
-            blocks.append(ConstraintBlock("penetration", G, lower, np.full(len(G), np.inf),
-                                          mask, SLACK_GROUPS.index("penetration"),
-                                          tuple(p[3] for p in self.pen)))
+        s, n = self.set, self.rmap.n
+        costs, forces = self._task_costs(st, exact)
+        blocks = [b for b in (self._feet_block(st), self._balance_block(st),
+                              self._optional_rests_block(st), self._hamstrings_block(st),
+                              self._penetration_block(st)) if b is not None]
         st.forces = forces
         st.near = not costs or max(float(np.max(np.abs(c.e))) for c in costs) \
             < s.newton_radius
@@ -518,6 +448,140 @@ class TaskProblem:
         return QPTerms(self.rmap.names, z.copy(), self.z_ref, self.C,
                        np.full(n, s.damping), self.lower - z, self.upper - z, costs, blocks,
                        SLACK_GROUPS, s.slack_penalty, s.slack_quadratic).with_step(self.largest)
+
+    def _task_costs(self, st: IterateState, exact: bool):
+        """The task terms (targets, required rests, free hands on thighs) as costs, with
+        their multiplier shifts unless ``exact``, and the shifted weighted errors they put
+        on the points, (K, 3) per m; records each term's force map and weights."""
+        costs: list[CostTerm] = []
+        forces = np.zeros((self.K, 3))
+        for name, J, e, w, mask, at in chain(self._target_terms(st), self._rest_terms(st),
+                                             self._thigh_hand_terms(st)):
+            w = np.broadcast_to(np.asarray(w, float), e.shape).copy()
+            if not exact:
+                e = e + self.shifts.get(name, 0.0) / w
+            costs.append(CostTerm(name, J, e, w, mask))
+            self.force_maps[name] = at
+            self.task_weights[name] = w
+            for i, B in at:
+                forces[i] += B @ (w * e)
+        return costs, forces
+
+    # The task term builders yield (name, J, e, w, mask, at): Jacobian, error and weight of
+    # the term, the structural pattern of J and, in ``at``, (point, B) with the term's
+    # force on the point ``B @ (w e)``.
+
+    def _target_terms(self, st: IterateState):
+        """Targets: the point's distance from its position (m) and, if oriented, its
+        segment's rotation from the target orientation (a rotation vector, rad)."""
+        s, eye = self.set, np.eye(3)
+        for t, i in zip(self.res.targets, self.i_target, strict=True):
+            yield (f"target {t.label}", st.J[i, :3], st.points[i] - t.position,
+                   s.target_weight * t.weight, self._mask(i, 3), [(i, eye)])
+            if t.orientation is not None:
+                rot = st.frames[self.seg[i], :3, :3]
+                yield (f"orientation {t.label}", st.J[i, 3:],
+                       Rotation.from_matrix(rot @ t.orientation.T).as_rotvec(),
+                       s.orientation_weight * t.weight, self._mask(i, 3), ())
+
+    def _rest_terms(self, st: IterateState):
+        """Required rests: the gap to the surface's plane and, outside the patch (less a
+        margin), the tangential distance back onto it, m."""
+        s = self.set
+        for r, i in zip(self.res.rests, self.i_rest, strict=True):
+            if not r.required:
+                continue
+            surf = r.surface
+            axes = np.vstack([surf.normal, surf.tangents])  # (3, 3)
+            loc = surf.local(st.points[i])
+            half = np.asarray(surf.half_extent)
+            inner = half - np.minimum(s.patch_margin, 0.5 * half)
+            out = loc - np.clip(loc, -inner, inner)
+            gain = np.array([1.0, *(out != 0.0)])
+            e = np.array([surf.height(st.points[i]) - r.point.thickness, *out])
+            yield (f"rest {r.label}", gain[:, None] * (axes @ st.J[i, :3]), e, s.rest_weight,
+                   self._mask(i, 3), [(i, axes.T)])
+
+    def _thigh_hand_terms(self, st: IterateState):
+        """Free hands on their thighs: the hand point's offset from the thigh point, m."""
+        eye = np.eye(3)
+        for (label, _, _), (a, b) in zip(self.res.thigh_hands, self.i_thigh, strict=True):
+            yield (f"rest {label}", st.J[a, :3] - st.J[b, :3], st.points[a] - st.points[b],
+                   self.set.rest_weight, self._mask(a, 3) | self._mask(b, 3),
+                   [(a, eye), (b, -eye)])
+
+    def _feet_block(self, st: IterateState) -> ConstraintBlock | None:
+        """The feet equalities (:meth:`_feet_rows`), standing; else None."""
+        if not self.res.feet:
+            return None
+        rows, heels = self.feet_lin, self.feet_heel
+        G = np.empty((len(self.feet_rows), self.rmap.n))
+        e = np.empty(len(self.feet_rows))
+        G[rows] = np.einsum("rj,rjn->rn", self.feet_dir, st.J[self.feet_point, :3])
+        e[rows] = np.einsum("rj,rj->r", self.feet_dir,
+                            st.points[self.feet_point] - self.feet_target)
+        # roll: d(y_z)/dt = (ω × y)_z = ω_x y_y - ω_y y_x, y the foot's lateral axis
+        y = st.frames[self.seg[heels], :3, 1]
+        G[self.feet_roll] = y[:, 1, None] * st.J[heels, 3] - y[:, 0, None] * st.J[heels, 4]
+        e[self.feet_roll] = y[:, 2]
+        return ConstraintBlock("feet on floor", G, -e, -e, self.feet_mask,
+                               SLACK_GROUPS.index("feet"), self.feet_labels)
+
+    def _balance_block(self, st: IterateState) -> ConstraintBlock | None:
+        """The centre of mass (with a held object's) inside the support polygon shrunk by
+        the balance margin, m: one row per edge, unused rows free; sets
+        ``st.balance_normals``. None without a support polygon."""
+        if not self.poly_capacity:
+            return None
+        normals, corners, used = self.fixed_edges or polygon_edges(self.polygon(st),
+                                                                   self.poly_capacity)
+        st.balance_normals = normals
+        G = normals @ st.J_com[:2]
+        lower = self.set.balance_margin - np.einsum("ij,ij->i", normals, st.com[:2] - corners)
+        lower[used:] = -np.inf
+        G[used:] = 0.0
+        mask = np.broadcast_to(self.dep_com, G.shape)
+        return ConstraintBlock("balance", G, lower, np.full(len(G), np.inf), mask,
+                               SLACK_GROUPS.index("balance"),
+                               tuple(f"balance edge {k}" for k in range(len(G))))
+
+    def _optional_rests_block(self, st: IterateState) -> ConstraintBlock | None:
+        """Optional rests: their points on or above their surface's plane, m; else None."""
+        if not self.i_optional:
+            return None
+        rests = [self.res.rests[j] for j in self.i_optional]
+        rows = [self.i_rest[j] for j in self.i_optional]
+        G = np.array([r.surface.normal @ st.J[i, :3] for r, i in zip(rests, rows, strict=True)])
+        lower = np.array([r.point.thickness - r.surface.height(st.points[i])
+                          for r, i in zip(rests, rows, strict=True)])
+        return ConstraintBlock("optional rests", G, lower, np.full(len(rows), np.inf),
+                               self.dep[rows], SLACK_GROUPS.index("rest"),
+                               tuple(f"rest {r.label}" for r in rests))
+
+    def _hamstrings_block(self, st: IterateState) -> ConstraintBlock:
+        """The coupled hip-knee limits ``A S dz <= b - A q`` (exact: linear in ``q``)."""
+        G = self.coupled_G
+        return ConstraintBlock("hamstrings", G, np.full(len(G), -np.inf),
+                               self.coupled_b - self.coupled_A @ st.q, G != 0,
+                               SLACK_GROUPS.index("hamstrings"), self.coupled_labels)
+
+    def _penetration_block(self, st: IterateState) -> ConstraintBlock | None:
+        """Non-penetration: each point kept out of its obstacle by its tissue thickness,
+        ``d + nᵀ J dz >= tissue`` with the primitive's signed distance ``d`` and normal
+        ``n``, m; None without obstacle points."""
+        if not self.pen:
+            return None
+        G = np.zeros((len(self.pen), self.rmap.n))
+        lower = np.zeros(len(self.pen))
+        for k, ob in enumerate(self.res.obstacles):
+            rows = [r for r, (ko, *_) in enumerate(self.pen) if ko == k]
+            idx = np.array([self.pen[r][1] for r in rows])
+            d, nrm = ob.primitive.distance_and_normal(st.points[idx])
+            G[rows] = np.einsum("kj,kjn->kn", nrm, st.J[idx, :3])
+            lower[rows] = np.array([self.pen[r][2] for r in rows]) - d
+        mask = self.dep[[p[1] for p in self.pen]]
+        return ConstraintBlock("penetration", G, lower, np.full(len(G), np.inf), mask,
+                               SLACK_GROUPS.index("penetration"), tuple(p[3] for p in self.pen))
 
     def merit(self, z: np.ndarray, st: IterateState) -> float:
         """The prediction's own objective at ``z``: discomfort, weighted task errors
