@@ -157,7 +157,9 @@ is as before.
 Layout: :mod:`.settings` (:class:`Settings`, :data:`DEFAULT_WEIGHTS`), :mod:`.resolve`
 (a task's body points and world positions), :mod:`.problem` (the QP terms and constraint
 blocks at an iterate, shifts, curvature, the merit), :mod:`.result`
-(:class:`PosturePrediction` and its diagnostics); this module holds the iteration loop.
+(:class:`PosturePrediction` and its diagnostics); this module holds the iteration loop:
+``_Iterate`` keeps one prediction's iterate, takes the exact and weighted steps and
+switches between the two forms.
 
 The method is local: a hand that starts below a table top and must reach above it slides
 along the nearest face and may stay blocked there (reported as infeasible).
@@ -166,7 +168,9 @@ along the nearest face and may stay blocked there (reported as infeasible).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 
@@ -330,157 +334,207 @@ class PosturePredictor:
         """One prediction from ``start``; ``seed``: a cold start's arms are seeded, and
         merit-raising large steps are kept (``False``: the restart, which rejects them)."""
         t0 = time.perf_counter()
-        s = self.settings
         prob = self._problem(task, workplace, strategy)
-        z = prob.start(start, seed)
-        y: dict[str, np.ndarray] = {}  # multipliers of the exact form (tasks, balance,
-        #                                clearance)
-        if isinstance(start, PosturePrediction) and start.multipliers:
-            y = {k: np.array(v, float) for k, v in start.multipliers.items()}
-        prob.shifts = {k: v for k, v in y.items() if k not in ("balance", "penetration")}
-        statuses: list[str] = []
-        status, converged, n_elastic, unfinished = "max_iterations", False, 0, 0
-        fallback = None  # why the exact form was left
-        reset: set = set()
-        nu = s.merit_penalty
-        st = prob.state(z)
-        exact = False
-        if s.exact_targets and isinstance(start, PosturePrediction):
-            terms = prob.terms(z, st, exact=True)
-            exact = prob.exact_error(terms) < s.newton_radius  # warm, near its targets
-        if not exact:
-            terms = prob.terms(z, st)
-        merit = watchdog_merit(terms, nu)
-        lam = s.lm_start
-        curvature, size, shifted, last = None, np.inf, 0.0, np.inf
-        # the weighted form's state where the exact form was entered
-        entry = (z, dict(prob.shifts), lam, size, len(statuses))
-        if exact:
-            lam = s.lm_exact
-        budget = s.max_iterations
+        it = _Iterate(prob, start, seed, partial(self._step, reset=set(), prob=prob))
+        while it.status is None and len(it.statuses) < it.budget:
+            it.iterate()
+        return self._prediction(it, t0)
 
-        def weighted(reason):
-            """Leave the exact form for good: back to where it was entered, and on in the
-            weighted form as if it had not been tried (with as many iterations more)."""
-            nonlocal exact, fallback, terms, merit, lam, curvature, z, st, size, budget
-            exact, fallback = False, reason
-            z, shifts, lam, size, k = entry
-            prob.shifts = dict(shifts)
-            budget += len(statuses) - k
-            st = prob.state(z)
-            terms = prob.terms(z, st)
-            merit, curvature = watchdog_merit(terms, nu), None
-
-        while len(statuses) < budget:
-            if (not exact and fallback is None and s.exact_targets
-                    and size < s.exact_step and prob.near(terms)):
-                exact = True  # the multiplier phase: the exact form from here
-                entry = (z, dict(prob.shifts), lam, size, len(statuses))
-                y = {c.name: c.w * c.e for c in terms.costs}
-                terms = prob.terms(z, st, exact=True)
-                merit, lam, last = watchdog_merit(terms, nu), s.lm_exact, np.inf
-            damping = np.full(prob.rmap.n, lam + s.damping)
-            elastic = False
-            if exact:
-                penalties = prob.exact_penalties(terms) if s.second_order else {}
-                curvature = (prob.exact_curvature(st, terms, y, penalties) if s.second_order
-                             else None)
-                result, _ = self._step(
-                    replace(terms, curvature=curvature).with_step(prob.largest, damping),
-                    reset, prob, soften=False)
-                if result.solved:
-                    y = prob.exact_duals(terms, result.duals, result.x[:prob.rmap.n],
-                                         penalties)
-                else:  # the targets cannot all be met at once (beyond reach, or in
-                    statuses.append("exact: " + result.status)  # conflict with limits)
-                    weighted(result.status)
-            if not exact:
-                if not st.near:
-                    curvature = None
-                elif curvature is None or not shifted or size >= s.curvature_step:
-                    curvature = prob.curvature(st)  # kept through the multiplier phase
-                result, elastic = self._step(
-                    replace(terms, curvature=curvature).with_step(prob.largest, damping),
-                    reset, prob)
-                n_elastic += elastic
-            statuses.append(("exact: " if exact else "elastic: " if elastic else "")
-                            + result.status)
-            if not result.usable:
-                status = f"qp_failed: {result.status}"
-                break
-            unfinished += not result.solved
-            dz = result.x[:prob.rmap.n]
-            size = float(np.max(np.abs(dz)))
-            back = (z, st, terms)
-            z = prob.advance(z, dz)
-            st = prob.state(z)
-            if exact:
-                before = prob.exact_error(terms)
-                terms = prob.terms(z, st, exact=True)
-                after = prob.exact_error(terms)
-                # converged: a step below the tolerance, or one whose successor (by the
-                # last contraction ratio) would be, with the targets met
-                if size < s.step_tolerance or (
-                        size < last < np.inf and size * size < s.step_tolerance * last
-                        and after < s.step_tolerance):
-                    status, converged = "converged", True
-                    break
-                if after > s.shift_progress * before and after > s.shift_tolerance:
-                    weighted("no progress")  # e.g. a target just beyond reach
-                    continue
-                last = size
-                merit_new = watchdog_merit(terms, nu)
-                lam = _damping(lam, _worse(merit_new, merit), s)
-                merit = merit_new
-                continue
-            terms = prob.terms(z, st)
-            shifted = 0.0
-            if not seed and size >= s.shift_step and _worse(watchdog_merit(terms, nu), merit):
-                z, st, terms = back  # a large step that made things worse: retried from
-                lam = _damping(lam, True, s)  # where it started, damped more
-                continue
-            if size < s.shift_step and prob.near(terms):
-                shifted = prob.update_shifts(terms)
-                if shifted > 0.0:
-                    terms = prob.reshift(terms, st)
-            merit_new = watchdog_merit(terms, nu)
-            if size < s.step_tolerance and shifted <= s.shift_tolerance:
-                status, converged = "converged", True
-                break
-            # watchdog: damp more after a step that made things worse; the merits before
-            # and after a shift are not comparable: a small step near the solution is
-            # accepted
-            lam = _damping(lam, not shifted and _worse(merit_new, merit), s)
-            merit = merit_new
-        multipliers = y if exact else prob.shifts
+    def _prediction(self, it: _Iterate, t0: float) -> PosturePrediction:
+        """The :class:`PosturePrediction` at the last iterate, with its diagnostics."""
+        prob, z, st, n = it.prob, it.z, it.st, len(it.statuses)
+        status = it.status or "max_iterations"
         rep = diagnostics(prob, z, st)
         supports, loads = supports_and_loads(prob, st)
         warnings = tuple(check_rom(self.skeleton, st.q))
         feasible = rep["ok"] and not status.startswith("qp_failed")
         notes = prob.res.notes
-        if fallback is not None:
-            notes += (f"the targets could not be met as linearised equalities ({fallback}): "
+        if it.fallback is not None:
+            notes += (f"the targets could not be met as linearised equalities ({it.fallback}): "
                       "the weighted form with multiplier shifts took over from where the "
                       "exact form was entered",)
-        if n_elastic:
-            notes += (f"{n_elastic} of {len(statuses)} steps needed the elastic (softened) QP: the "
+        if it.n_elastic:
+            notes += (f"{it.n_elastic} of {n} steps needed the elastic (softened) QP: the "
                       "linearised constraints could not all be met",)
-        if unfinished:
-            notes += (f"{unfinished} of {len(statuses)} QPs stopped before OSQP converged "
+        if it.unfinished:
+            notes += (f"{it.unfinished} of {n} QPs stopped before OSQP converged "
                       "(their ADMM iterate was used as the step)",)
         return PosturePrediction(
-            q=st.q, z=z, feasible=bool(feasible), converged=converged, status=status,
-            iterations=len(statuses), solve_time=time.perf_counter() - t0,
+            q=st.q, z=z, feasible=bool(feasible), converged=status == "converged",
+            status=status, iterations=n, solve_time=time.perf_counter() - t0,
             target_distance=rep["target_distance"], target_angle=rep["target_angle"],
             rest_distance=rep["rest_distance"], active=rep["active"],
             balance_margin=rep["balance_margin"], centre_of_mass=st.com,
             support_polygon=rep["support_polygon"], clearance=rep["clearance"],
             supports=supports, loads=loads, feet_on_floor=prob.feet_on_floor,
-            warnings=warnings, qp_status=tuple(statuses), neutral=prob.res.neutral,
+            warnings=warnings, qp_status=tuple(it.statuses), neutral=prob.res.neutral,
             strategy=prob.res.strategy.name if prob.res.strategy else None,
-            notes=notes, multipliers={k: v.copy() for k, v in multipliers.items()},
+            notes=notes, multipliers={k: v.copy() for k, v in it.multipliers.items()},
             merit=prob.merit(z, st))
 
+
+class _Iterate:
+    """One prediction's iterate: the posture ``z`` with its kinematic state ``st`` and QP
+    ``terms``, the Levenberg-Marquardt ``lam``, the watchdog ``merit``, the last step's
+    ``size`` and the form: ``exact`` (the targets as equalities, multipliers ``y``) or
+    weighted (multiplier shifts in ``prob.shifts``). ``status`` is set when it stops;
+    ``qp(terms, soften=...)`` solves one QP (:meth:`PosturePredictor._step`)."""
+
+    def __init__(self, prob: TaskProblem, start, seed: bool,
+                 qp: Callable[..., tuple[QPResult, bool]]):
+        s = self.s = prob.set
+        self.prob, self.seed, self.qp, self.nu = prob, seed, qp, s.merit_penalty
+        self.z = prob.start(start, seed)
+        self.y: dict[str, np.ndarray] = {}  # the exact form's multipliers (tasks, balance,
+        #                                     clearance)
+        if isinstance(start, PosturePrediction) and start.multipliers:
+            self.y = {k: np.array(v, float) for k, v in start.multipliers.items()}
+        prob.shifts = {k: v for k, v in self.y.items() if k not in ("balance", "penetration")}
+        self.st = prob.state(self.z)
+        self.statuses: list[str] = []  # one per QP
+        self.status: str | None = None
+        self.n_elastic = self.unfinished = 0
+        self.fallback: str | None = None  # why the exact form was left
+        self.budget = s.max_iterations
+        self.exact, self.lam, self.size, self.shifted = False, s.lm_start, np.inf, 0.0
+        self.entry = self._snapshot()
+        if s.exact_targets and isinstance(start, PosturePrediction):
+            terms = prob.terms(self.z, self.st, exact=True)
+            if prob.exact_error(terms) < s.newton_radius:  # warm, near its targets
+                self._use_exact(terms)
+                return
+        self._use_weighted(s.lm_start)
+
+    @property
+    def multipliers(self) -> dict[str, np.ndarray]:
+        """What a warm start takes on: the exact form's multipliers, or the shifts."""
+        return self.y if self.exact else self.prob.shifts
+
+    def _snapshot(self) -> tuple:
+        """The weighted form's state, restored if the exact form is left."""
+        return self.z, dict(self.prob.shifts), self.lam, self.size, len(self.statuses)
+
+    def _use_exact(self, terms: QPTerms) -> None:
+        self.exact, self.last = True, np.inf  # last: the previous exact step's size
+        self.terms, self.merit, self.lam = terms, watchdog_merit(terms, self.nu), self.s.lm_exact
+
+    def _use_weighted(self, lam: float) -> None:
+        self.terms = self.prob.terms(self.z, self.st)
+        self.merit, self.lam = watchdog_merit(self.terms, self.nu), lam
+        self.curvature = None  # the weighted form's curvature factor, kept across steps
+
+    def iterate(self) -> None:
+        """One iteration: into the exact form once it is due, then a step of the current
+        form. A failed exact QP is followed by a weighted step with its damping (the
+        exact form's ``lam``, not the one restored by :meth:`leave_exact`)."""
+        if self._exact_due():
+            self.enter_exact()
+        damping = np.full(self.prob.rmap.n, self.lam + self.s.damping)
+        if not (self.exact and self.exact_step(damping)):
+            self.weighted_step(damping)
+
+    def _exact_due(self) -> bool:
+        """The multiplier phase of a weighted prediction: a small step near the targets."""
+        s = self.s
+        return (not self.exact and self.fallback is None and s.exact_targets
+                and self.size < s.exact_step and self.prob.near(self.terms))
+
+    def enter_exact(self) -> None:
+        """Into the exact form, the weighted errors ``w e`` as the first multipliers."""
+        self.entry = self._snapshot()
+        self.y = {c.name: c.w * c.e for c in self.terms.costs}
+        self._use_exact(self.prob.terms(self.z, self.st, exact=True))
+
+    def leave_exact(self, reason: str) -> None:
+        """Leave the exact form for good: back to where it was entered, and on in the
+        weighted form as if it had not been tried (with as many iterations more)."""
+        self.exact, self.fallback = False, reason
+        self.z, shifts, lam, self.size, k = self.entry
+        self.prob.shifts = dict(shifts)
+        self.budget += len(self.statuses) - k
+        self.st = self.prob.state(self.z)
+        self._use_weighted(lam)
+
+    def _advance(self, result: QPResult, label: str) -> bool:
+        """Record a QP and take its step; False (``status`` set) if it gave no step."""
+        self.statuses.append(label + result.status)
+        if not result.usable:
+            self.status = f"qp_failed: {result.status}"
+            return False
+        self.unfinished += not result.solved
+        dz = result.x[:self.prob.rmap.n]
+        self.size = float(np.max(np.abs(dz)))
+        self.z = self.prob.advance(self.z, dz)
+        self.st = self.prob.state(self.z)
+        return True
+
+    def _watchdog(self, comparable: bool = True) -> None:
+        """The merit at the new terms, and ``lam`` raised after a step that raised it
+        (only if the merits are ``comparable``), lowered otherwise."""
+        merit = watchdog_merit(self.terms, self.nu)
+        self.lam = _damping(self.lam, comparable and _worse(merit, self.merit), self.s)
+        self.merit = merit
+
+    def exact_step(self, damping: np.ndarray) -> bool:
+        """An SQP step with the Lagrangian's curvature; False if its QP was not solved
+        (the exact form is then left: the weighted step is to be taken instead)."""
+        prob, s = self.prob, self.s
+        penalties = prob.exact_penalties(self.terms) if s.second_order else {}
+        curvature = (prob.exact_curvature(self.st, self.terms, self.y, penalties)
+                     if s.second_order else None)
+        result, _ = self.qp(replace(self.terms, curvature=curvature).with_step(
+            prob.largest, damping), soften=False)
+        if not result.solved:  # the targets cannot all be met at once (beyond reach, or
+            self.statuses.append("exact: " + result.status)  # in conflict with limits)
+            self.leave_exact(result.status)
+            return False
+        self.y = prob.exact_duals(self.terms, result.duals, result.x[:prob.rmap.n], penalties)
+        if not self._advance(result, "exact: "):
+            return True
+        before = prob.exact_error(self.terms)
+        self.terms = prob.terms(self.z, self.st, exact=True)
+        after, size, tol = prob.exact_error(self.terms), self.size, s.step_tolerance
+        # converged: a step below the tolerance, or one whose successor (by the last
+        # contraction ratio) would be, with the targets met
+        if size < tol or (size < self.last < np.inf and size * size < tol * self.last
+                          and after < tol):
+            self.status = "converged"
+        elif after > s.shift_progress * before and after > s.shift_tolerance:
+            self.leave_exact("no progress")  # e.g. a target just beyond reach
+        else:
+            self.last = size
+            self._watchdog()
+        return True
+
+    def weighted_step(self, damping: np.ndarray) -> None:
+        """A step on the weighted task terms, then (once steps are small near the
+        targets) the multiplier shifts' update."""
+        prob, s = self.prob, self.s
+        if not self.st.near:
+            self.curvature = None
+        elif self.curvature is None or not self.shifted or self.size >= s.curvature_step:
+            self.curvature = prob.curvature(self.st)  # kept through the multiplier phase
+        result, elastic = self.qp(replace(self.terms, curvature=self.curvature).with_step(
+            prob.largest, damping))
+        self.n_elastic += elastic
+        back = self.z, self.st, self.terms
+        if not self._advance(result, "elastic: " if elastic else ""):
+            return
+        self.terms = prob.terms(self.z, self.st)
+        self.shifted = 0.0
+        if (not self.seed and self.size >= s.shift_step
+                and _worse(watchdog_merit(self.terms, self.nu), self.merit)):
+            self.z, self.st, self.terms = back  # the restart: a large step that made
+            self.lam = _damping(self.lam, True, s)  # things worse is retried, damped more
+            return
+        if self.size < s.shift_step and prob.near(self.terms):
+            self.shifted = prob.update_shifts(self.terms)
+            if self.shifted > 0.0:
+                self.terms = prob.reshift(self.terms, self.st)
+        if self.size < s.step_tolerance and self.shifted <= s.shift_tolerance:
+            self.status = "converged"
+        else:  # the merits before and after a shift update are not comparable: a small
+            self._watchdog(comparable=not self.shifted)  # step near the solution is kept
 
 
 def _worse(merit_new: float, merit: float) -> bool:
