@@ -11,14 +11,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from harsim_opt.anthropometry import Subject
+from harsim_opt.anthropometry import Subject, vertebra_sections
 from harsim_opt.body import DOF_INDEX, build_skeleton
 from harsim_opt.errors import InputError
 from harsim_opt.evaluate import DISC_LEVELS, evaluate
 from harsim_opt.loads.model import PointLoad, Support
 from harsim_opt.loads.push import PushProgram, solve_program
+from harsim_opt.names import LEVELS
 from harsim_opt.posture import Rest
-from harsim_opt.pressure import FLEXOR_MOMENT_ARM, MODELS, muscle_force
+from harsim_opt.pressure import FLEXOR_MOMENT_ARM, MODELS, disc_areas, muscle_force
 from harsim_opt.scenario import evaluate_scenario, load_scenario, parse_scenario
 
 SK = build_skeleton(Subject("male", 1.68, 70, age_group="40-49"))
@@ -43,12 +44,16 @@ def bent(n=1, flexion=0.1, seed=None):
 
 
 def disc_sum(ev) -> np.ndarray:
-    """What a push minimises (N): the peak over the disc levels of the disc compression
-    N + F_m (the equivalent muscle's pull), plus 0.01 times their sum."""
+    """What a push minimises: the peak over the disc levels of the disc compression
+    N + F_m (the equivalent muscle's pull) times the model's relative pressure per newton,
+    plus 0.01 times their sum."""
     k = len(DISC_LEVELS)
     m = MODELS[ev.pressure_model]
-    c = np.maximum(ev.compression[:, :k] + muscle_force(ev.flexion[:, :k], ev.lateral[:, :k],
-                                                        m.arm, m.flexor_arm), 0.0)
+    w = m.per_newton(disc_areas(vertebra_sections(SK.subject).A))
+    w = np.broadcast_to(w, (len(LEVELS),))[:k] / np.max(w)
+    c = w * np.maximum(ev.compression[:, :k] + muscle_force(ev.flexion[:, :k],
+                                                            ev.lateral[:, :k], m.arm,
+                                                            m.flexor_arm), 0.0)
     return c.max(axis=1) + 0.01 * c.sum(axis=1)
 
 
@@ -58,7 +63,7 @@ def balanced(ev, k=0) -> bool:
 
 @pytest.mark.parametrize("flexion, seed, model", [
     (0.1, None, "harsim"), (0.0, 0, "harsim"), (0.05, 3, "harsim"), (0.12, 7, "harsim"),
-    (-0.08, 2, "sided")])
+    (-0.08, 2, "sided"), (0.1, None, "physiological")])
 def test_no_other_force_relieves_more_than_the_push(flexion, seed, model):
     """Optimality checked through the full evaluator (spine FEM with its arm-load rule,
     lower body): the push's force applied as a plain load reproduces the evaluation, and
@@ -73,7 +78,7 @@ def test_no_other_force_relieves_more_than_the_push(flexion, seed, model):
     as_load = evaluate(SK, q, [PointLoad("hand_r", force, point="grip_r")],
                        pressure_model=model)
     np.testing.assert_allclose(as_load.loads, ev.loads, atol=1e-6)
-    assert model == "harsim" or ev.flexion[0, :len(DISC_LEVELS)].min() < -10.0
+    assert model != "sided" or ev.flexion[0, :len(DISC_LEVELS)].min() < -10.0
     best = disc_sum(ev)[0]
     checked = 0
     for scale in (0.0, 0.5, 0.8, 0.9, 0.95, 0.99, 1.01, 1.05, 1.2, 1.5):
@@ -193,7 +198,8 @@ def _cvxpy_reference(prog: PushProgram) -> np.ndarray:
     flexion = cp.hstack([prog.M0[k, 0] + prog.Ma[k, 0] @ x for k in range(K)])
     pull = cp.hstack([cp.norm(cp.hstack([g[k], (prog.M0[k, 1] + prog.Ma[k, 1] @ x) / d]))
                       for k in range(K)])
-    disc = cp.pos(prog.N0 + prog.Na @ x + pull)
+    weights = np.ones(K) if prog.level_weights is None else prog.level_weights
+    disc = cp.multiply(weights, cp.pos(prog.N0 + prog.Na @ x + pull))
     cons = [prog.A_push @ x + prog.A_base @ lam + prog.A_free @ f == prog.b]
     cons += [held[i] >= 0 for i, _ in prog.contacts]
     cons += [cp.norm(held[i + 1:i + 3]) <= mu * held[i] for i, mu in prog.contacts if mu]
@@ -226,7 +232,8 @@ def test_the_clarabel_program_matches_its_cvxpy_reference(seed):
                        rng.normal(0, 0.01, (K, 2)), rng.normal(0, 0.05, (K, 2, R)),
                        A_push, A_base, A_free,
                        A_push @ held0[:R] + A_base @ held0[R:] + A_free @ rng.normal(size=3),
-                       contacts, flexor_arm=FLEXOR_MOMENT_ARM)
+                       contacts, flexor_arm=FLEXOR_MOMENT_ARM,
+                       level_weights=rng.uniform(0.3, 1.0, K) if seed % 2 else None)
     sol = solve_program(prog)
     np.testing.assert_allclose(sol.x, _cvxpy_reference(prog), atol=1e-4)
 

@@ -92,7 +92,10 @@ def test_predictions_keep_the_in_vivo_ordering(result):
 def test_acceptance_mae_and_every_case_within_030(result, model):
     """Issue 5's acceptance: MAE <= 0.107 MPa (HARSIM's own) and every case within
     0.30 MPa of the measured value, for the paper's relation and for the one with the
-    abdominal wall. Strict: it fails as soon as a model meets it."""
+    abdominal wall, each evaluated with its own model (pushes relieve it). Strict: it
+    fails as soon as a model meets it."""
+    if model != result.main_model:
+        result = run_validation(CASES, main_model=model)
     errors = result.cases[f"pred_{model}_MPa"] - result.cases["measured_MPa"]
     assert result.metrics[model]["mae_MPa"] <= 0.107
     assert np.all(np.abs(errors) <= 0.30)

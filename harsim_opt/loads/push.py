@@ -119,7 +119,9 @@ class PushProgram:
     that row (its normal) pushes and, with μ > 0, the next two (its tangents) stay within
     μ times it; ``G x <= h`` holds each arm's pushes to one side of the arm-load rule;
     ``caps`` lists ``(row, largest normal force)`` of the pushes that have one; ``arm``
-    and ``flexor_arm`` (m) are the pressure model's muscle arms."""
+    and ``flexor_arm`` (m) are the pressure model's muscle arms and ``level_weights (K,)``
+    its pressure per newton at each level relative to the largest (None: one area, all
+    1), so that the program relieves the pressure, not only the force."""
 
     N0: np.ndarray
     Na: np.ndarray
@@ -135,6 +137,7 @@ class PushProgram:
     caps: tuple = ()
     arm: float = HARSIM_MOMENT_ARM
     flexor_arm: float = HARSIM_MOMENT_ARM
+    level_weights: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -197,7 +200,8 @@ def _layout(R: int, B: int, F: int, contacts: tuple, caps: tuple, G_rows: int) -
     # in a cone; G x <= h: the blocks whose values vary, filled row by row
     filled = [dense(at["eq"], 6, R + B + F), dense(at["N"], K, R), dense(at["g+"], K, R),
               dense(at["g-"], K, R), dense(at["soc"] + 2, K, R, 3), dense(at["G"], G_rows, R)]
-    fixed = [const(at["N"], level, it, -1.0), const(at["N"], level, is_, 1.0),
+    fixed = [const(at["N"], level, it, -1.0),  # first: -1 / w_k (_constants)
+             const(at["N"], level, is_, 1.0),
              const(at["t"], level, it, -1.0),                                 # t_k >= 0
              const(at["p"], level, it, 1.0), const(at["p"], level, ip, -1.0),  # p >= t_k
              const(at["g+"], level, ig, -1.0), const(at["g-"], level, ig, -1.0),
@@ -223,11 +227,22 @@ def _layout(R: int, B: int, F: int, contacts: tuple, caps: tuple, G_rows: int) -
                    np.concatenate([f[2] for f in fixed]), at, cones, P, q)
 
 
+def _constants(lay: _Layout, prog: PushProgram) -> np.ndarray:
+    """The constant entries' values, with the level weights put into the ``t_k``
+    coefficients of the rows ``N_k + s_k - t_k / w_k <= 0`` (the first ``K`` entries)."""
+    if prog.level_weights is None:
+        return lay.constants
+    out = lay.constants.copy()
+    out[:_LEVELS] = -1.0 / np.asarray(prog.level_weights, float)
+    return out
+
+
 def solve_program(prog: PushProgram) -> ProgramSolution | None:
     """The push rows of the least peak disc compression, by Clarabel; None if the program
     is infeasible (:class:`NumericalError` if the solver fails otherwise).
 
-    Unknowns ``[x, lam, f, t, s, g, p]``: ``t_k >= max(0, N_k + s_k)``, ``s_k >=
+    Unknowns ``[x, lam, f, t, s, g, p]``: ``t_k >= max(0, w_k (N_k + s_k))`` (``w`` the
+    level weights), ``s_k >=
     hypot(g_k, M_z,k / d)`` (a second-order cone per level) with ``g_k >= M_y,k / d`` and
     ``g_k >= -M_y,k / d_flexor`` (the equivalent muscle's pull,
     :func:`harsim_opt.pressure.muscle_force`), and ``p >= t_k`` turn the objective
@@ -241,7 +256,7 @@ def solve_program(prog: PushProgram) -> ProgramSolution | None:
     values = np.concatenate([
         np.hstack([prog.A_push, prog.A_base, prog.A_free]).ravel(), prog.Na.ravel(),
         (flexion / prog.arm).ravel(), (flexion / -prog.flexor_arm).ravel(),
-        (-prog.Ma[:, 1] / prog.arm).ravel(), prog.G.ravel(), lay.constants])
+        (-prog.Ma[:, 1] / prog.arm).ravel(), prog.G.ravel(), _constants(lay, prog)])
     A = sp.csc_matrix((values[lay.order], lay.indices, lay.indptr), shape=lay.shape, copy=True)
     A.eliminate_zeros()  # as from the dense matrix: the solver sees the same program
     at = lay.at
@@ -334,16 +349,16 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
                 points: np.ndarray, nodes: np.ndarray, axes: np.ndarray, *,
                 feet: Sequence[str] = (), contacts: Sequence[Support] = (),
                 contact_points: np.ndarray | None = None, free_base: bool = False,
-                arm: float = HARSIM_MOMENT_ARM, flexor_arm: float = HARSIM_MOMENT_ARM
-                ) -> PushSolution:
+                arm: float = HARSIM_MOMENT_ARM, flexor_arm: float = HARSIM_MOMENT_ARM,
+                level_weights: np.ndarray | None = None) -> PushSolution:
     """The pushes' forces (module docstring) in postures ``p``.
 
     ``points (n, k, 3)`` are the pushes' world points; ``nodes (n, 25, 3)`` and ``axes
     (n, 24, 3, 3)`` the spine's nodes and element frames. The base: the soles of ``feet``
     (sides on the floor), the lower-body ``contacts`` at ``contact_points`` and, with
     ``free_base``, a rigid or elastic lower-body support that can carry any wrench.
-    ``arm`` and ``flexor_arm`` (m): the pressure model's muscle arms (``pressure.
-    PressureModel``).
+    ``arm`` and ``flexor_arm`` (m): the pressure model's muscle arms, ``level_weights``
+    its relative pressure per newton at the disc levels (:class:`PushProgram`).
     """
     n = p.n
     rows = [_rows(s) for s in pushes]
@@ -403,7 +418,8 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
             h = -sign * np.array([a[side][k] for side in pushed]) * _KN - _GROUP_MARGIN
             sol = solve_program(PushProgram(
                 _KN * N0[k], Na[k], _KN * B0[k], Ba[k].transpose(0, 2, 1), Ax[k], Ab[k],
-                free[k], _KN * b[k], structure, G, h, caps, arm, flexor_arm))
+                free[k], _KN * b[k], structure, G, h, caps, arm, flexor_arm,
+                level_weights))
             if sol is not None and sol.objective < best[k]:
                 best[k], x[k] = sol.objective, sol.x / _KN
     start = np.cumsum([0] + [len(r) for r in rows])

@@ -48,8 +48,12 @@ HARSIM_AREA = 1725e-6
 #: L4/L5 in upright standing, 8.5 cm (Jorgensen MJ, Marras WS, Smith FW, Pope MH (2005)
 #: Sagittal plane moment arms of the female lumbar region rectus abdominis in an upright
 #: neutral torso posture. Clin Biomech 20:242-246; five women, MRI; supine scans give
-#: smaller arms). One value for every level and person: no male or per-level figure
-#: measured standing is in the project's references.
+#: smaller arms; from its abstract, not in the project's reference folder). The paper
+#: gives 9.7, 9.1, 8.5, 8.5 and 9.8 cm at L1/L2 ... L5/S1; one value, the validation
+#: level's, serves every level and person (model assumption: no male figure, and the
+#: thoracic and cervical levels, which the rectus does not span, take it too). Putting
+#: the whole extension moment on the rectus at its long arm gives the least compression
+#: the abdominal wall could add (the obliques share it at other arms).
 FLEXOR_MOMENT_ARM = 0.085
 
 #: Force-to-pressure factor of the ``physiological`` model (Nachemson 1960, k = 1.3-1.7).
@@ -86,13 +90,18 @@ class PressureModel:
     flexor_arm: float
     area: float | None
 
-    def __call__(self, compression, flexion, lateral=0.0, areas=None):
-        """IDP, Pa (module docstring); ``areas`` (m², per level) where ``area`` is None."""
+    def per_newton(self, areas=None) -> np.ndarray:
+        """Pressure per newton of disc compression, Pa/N: ``k / A`` at every level (with
+        each level's ``areas``, m², where ``area`` is None)."""
         if self.area is None and areas is None:
             raise InputError("areas", None, f"the {self.name} model needs each level's disc "
                              "area, m² (pressure.disc_areas)")
+        return self.k / np.asarray(areas if self.area is None else self.area, float)
+
+    def __call__(self, compression, flexion, lateral=0.0, areas=None):
+        """IDP, Pa (module docstring); ``areas`` (m², per level) where ``area`` is None."""
         force = disc_compression(compression, flexion, lateral, self.arm, self.flexor_arm)
-        return self.k * np.maximum(force, 0.0) / (areas if self.area is None else self.area)
+        return self.per_newton(areas) * np.maximum(force, 0.0)
 
 
 MODELS: dict[str, PressureModel] = {m.name: m for m in (

@@ -54,8 +54,10 @@ def format_validation(result) -> str:
 
 
 def _calibration_text(c: dict) -> str:
-    return (f"calibrated model: IDP = k (N + F_m) / A, F_m the equivalent muscle with "
-            f"extensor arm d, with k = {c['k']:.3f}, "
+    flexor = (f"the flexor arm kept at {100 * c['flexor_arm_m']:.1f} cm"
+              if c.get("flexor_arm_m") else "d on both sides")
+    return (f"calibrated model ({c['relation']}'s form): IDP = k (N + F_m) / A, F_m the "
+            f"equivalent muscle with extensor arm d ({flexor}), with k = {c['k']:.3f}, "
             f"d = {100 * c['moment_arm_m']:.2f} cm, A = {c['area_m2'] * 1e6:.0f} mm² "
             f"(k and d fitted on {c['fitted_on']}; see the leave-one-out row)")
 

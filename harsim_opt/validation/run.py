@@ -214,7 +214,8 @@ def _calibrate(cases: pd.DataFrame, model: PressureModel) -> dict:
         loo[i] = predict(*fit_calibrated(N[keep], My[keep], Mz[keep], y[keep], area, flexor),
                          i)
     cases["calibrated_loo_MPa"] = loo
-    return {"k": k, "moment_arm_m": d, "area_m2": area, "relation": model.name,
+    return {"k": k, "moment_arm_m": d, "flexor_arm_m": flexor, "area_m2": area,
+            "relation": model.name,
             "fitted_on": "the ten in-vivo cases of Table 2 (Wilke et al. 2001)"}
 
 
