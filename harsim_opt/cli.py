@@ -69,7 +69,9 @@ _cmd_subject.configure = _add_subject
 def _add_evaluate(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario TOML file (see studies/scenarios/)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.add_argument("--pressure-model", help="override the scenario's pressure model")
+    p.add_argument("--pressure-model",
+                   help="override the scenario's pressure model: harsim (the paper's), sided "
+                        "(backward bending on the abdominal wall) or physiological")
     p.add_argument("--report", metavar="PATH",
                    help="also write a page: the posture in 3D, loads along the spine, table")
 
