@@ -425,13 +425,16 @@ class _Iterate:
 
     def iterate(self) -> None:
         """One iteration: into the exact form once it is due, then a step of the current
-        form. A failed exact QP is followed by a weighted step with its damping (the
-        exact form's ``lam``, not the one restored by :meth:`leave_exact`)."""
+        form. A failed exact QP is followed by a weighted step with the damping
+        :meth:`leave_exact` restored."""
         if self._exact_due():
             self.enter_exact()
-        damping = np.full(self.prob.rmap.n, self.lam + self.s.damping)
-        if not (self.exact and self.exact_step(damping)):
-            self.weighted_step(damping)
+        if not (self.exact and self.exact_step(self._damping())):
+            self.weighted_step(self._damping())
+
+    def _damping(self) -> np.ndarray:
+        """The step damping of every variable: λ plus the settings' floor (per rad²)."""
+        return np.full(self.prob.rmap.n, self.lam + self.s.damping)
 
     def _exact_due(self) -> bool:
         """The multiplier phase of a weighted prediction: a small step near the targets."""
