@@ -128,6 +128,7 @@ def test_study_report_reads_for_a_designer(result, tmp_path):
     assert page.count("window.PlotlyConfig") == 1
     assert page.count('class="plotly-graph-div"') == 2  # objective per person, IDP per level
     summary = page[page.index('<div class="summary">'):page.index("</div>")]
+    assert "(harsim pressure model)" in summary  # the model the numbers come from
     best_cm = f"{result.best['table_height'] * 100:.1f} cm"
     assert "Best single design for everyone: table height " + best_cm in summary
     for e in result.per_person:

@@ -74,7 +74,10 @@ def summary(result) -> list[str]:
     method = {"optimize": "searched by the optimiser", "sweep": "swept over a grid"
               if s.method.sampling == "grid" else "sampled (Latin hypercube)",
               "rank": "ranked as alternatives"}[s.method.kind]
-    out.append(f"Objective: the {s.objective.describe()}. Design variables "
+    model = (s.template.get("options") or {}).get("pressure_model", "harsim")
+    model = "each design's" if "${" in str(model) else model
+    out.append(f"Objective: the {s.objective.describe()} ({model} pressure model). Design "
+               "variables "
                f"({', '.join(v.title for v in s.variables)}) {method}; "
                f"{n} evaluations, {nf} failed. Population: {s.population_note}.")
     if result.best is None:
