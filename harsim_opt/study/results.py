@@ -63,7 +63,8 @@ FIXED_COLUMNS = ("case_id", "source") + PERSON_COLUMNS + OUTCOME_COLUMNS + LEVEL
 #: Version of the model's results, part of every case id: bump it with any change to the
 #: physics, data or posture prediction that changes results, so that runs recompute rows
 #: reused by case id from earlier runs instead of mixing old and new results.
-MODEL_VERSION = "6"  # 5: the physiological model's abdominal wall; 6: the damping after a failed exact QP
+#: 5: the physiological model's abdominal wall; 6: the damping after a failed exact QP.
+MODEL_VERSION = "6"
 
 _ROM_WARNING = re.compile(r"^(.+?) = \S+ deg is past its limit")
 
