@@ -355,19 +355,26 @@ def _pushes(sk, p, applied: Wrenches, pushes, base, feet_on_floor: bool, nodes, 
         return [], np.zeros(p.n, bool)
     points = support_points(sk, p, pushes)
     contacts = tuple(s for s in base if s.kind == "contact")
-    per_newton = np.broadcast_to(model.per_newton(disc_areas(vertebra_sections(
-        sk.subject).A)), len(LEVELS))[:len(DISC_LEVELS)]
     sol = push_forces(sk, p, applied, pushes, points, nodes, axes,
                       feet=SIDES if feet_on_floor else (), contacts=contacts,
                       contact_points=support_points(sk, p, contacts),
                       free_base=len(contacts) < len(base), arm=model.arm,
                       flexor_arm=model.flexor_arm,
-                      level_weights=None if model.area else per_newton / per_newton.max())
+                      level_weights=_level_weights(sk, model))
     results = [SupportResult(s.label or f"push on {s.segment}", s.segment, "push",
                              points[:, i], sol.force[:, i], np.zeros_like(sol.force[:, i]),
                              np.linalg.norm(sol.force[:, i], axis=-1) > 0.0)
                for i, s in enumerate(pushes)]
     return results, ~sol.balanced
+
+
+def _level_weights(sk, model: PressureModel) -> np.ndarray | None:
+    """The disc levels' pressure per newton relative to the largest, for a model with each
+    level's own disc area (None for one area: every level weighs alike)."""
+    if model.area is not None:
+        return None
+    w = model.per_newton(disc_areas(vertebra_sections(sk.subject).A))[:len(DISC_LEVELS)]
+    return w / w.max()
 
 
 def _as_wrenches(results: Sequence[SupportResult], n: int) -> Wrenches:
