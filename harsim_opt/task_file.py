@@ -1,8 +1,8 @@
 """``[task]`` and ``[workplace]`` tables of scenario files, to posture-prediction objects.
 
 The keys are the field names of :class:`harsim_opt.posture.Task` (``stance``, ``feet``,
-``targets``, ``rests``, ``hold``, ``strategy``, ``seat``, ``neutral``,
-``preferred_hand``) and of the :mod:`harsim_opt.environment` items (``kind`` names the
+``targets``, ``rests``, ``hold``, ``strategy``, ``seat``, ``neutral``, ``preferred_hand``,
+``look_at``) and of the :mod:`harsim_opt.environment` items (``kind`` names the
 item: floor, table, shelf, seat, crate; then its dimensions, e.g. a table's ``height``,
 ``depth``, ``width``, ``position``). Angles are in rad; any key ending in ``_deg`` is
 given in degrees instead (``backrest_angle_deg = 10``). ``false`` switches off an
@@ -132,6 +132,8 @@ def check_references(task, workplace) -> None:
         _reference(workplace.__getitem__, task.hold.item, "task.hold.item")
     if task.seat is not None:
         _reference(workplace.__getitem__, task.seat, "task.seat")
+    if isinstance(task.look_at, str) and task.look_at != "hands":
+        _reference(workplace.point, task.look_at, "task.look_at")
     _once([(t.landmark, [t.landmark]) for t in task.targets], "task.targets[{}].landmark",
           "a landmark has one target")
     _once([(r.part, [(p, r.surface) for p in expand_part(r.part)]) for r in task.rests],

@@ -376,6 +376,7 @@ EXPECTED_FRACTIONS = {  # (male, female), as listed in the design brief
     "acromial_height": (0.820, 0.820), "cervicale_height": (0.864, 0.857),
     "chest_height": (0.7351, 0.7194), "chest_depth": (0.1446, 0.1520),
     "head_neck": (0.1395, 0.1405), "trunk_cerv_midh": (0.3465, 0.3544),
+    "eye_height_sitting": (0.4582, 0.4593), "head_length": (0.1137, 0.1167),
 }
 
 

@@ -31,6 +31,8 @@ cervicale_height       floor to C7 spinous process                 ANSUR II by s
 chest_height           floor to the chest point (nipple level)     ANSUR II by sex
 chest_depth            chest depth at the chest point              ANSUR II by sex
 head_neck              vertex to cervicale (de Leva VERT-CERV)     de Leva 1996 by sex
+eye_height_sitting     seat to the inner corner of the eye         ANSUR II by sex
+head_length            glabella to the back of the head            ANSUR II by sex
 trunk_cerv_midh        cervicale to mid-hip (de Leva CERV-MIDH)    de Leva 1996 by sex
 =====================  ==========================================  ==================
 
@@ -42,7 +44,8 @@ ANSUR II ratios are ``mean_ratio_to_stature`` of ``ansur_summary.csv`` (computed
 the raw public ANSUR II data, Gordon et al. 2014, unweighted), e.g. biacromial 0.2368
 male / 0.2244 female, hip 0.1970 / 0.2174, knee 0.2780 / 0.2756, sitting 0.5231 /
 0.5262, acromial 0.8203 / 0.8198, cervicale 0.8639 / 0.8570, chest height 0.7351 /
-0.7194, chest depth 0.1446 / 0.1520. De Leva ratios are mean
+0.7194, chest depth 0.1446 / 0.1520, eye height sitting 0.4582 / 0.4593, head length
+0.1137 / 0.1167. De Leva ratios are mean
 segment length / mean sample stature (1741 mm male, 1735 mm female) of
 ``segment_inertia_deleva.csv``: VERT-CERV 0.1395 / 0.1405, CERV-MIDH 0.3465 / 0.3544.
 
@@ -92,6 +95,8 @@ FRACTION_SOURCES: dict[str, tuple[str, ...]] = {
     "chest_height": ("ansur", "chestheight"),
     "chest_depth": ("ansur", "chestdepth"),
     "head_neck": ("deleva", "VERT", "CERV"),
+    "eye_height_sitting": ("ansur", "eyeheightsitting"),
+    "head_length": ("ansur", "headlength"),
     "trunk_cerv_midh": ("deleva", "CERV", "MIDH"),
 }
 
@@ -129,6 +134,8 @@ class Dimensions:
     chest_depth: float
     head_neck: float
     trunk_cerv_midh: float
+    eye_height_sitting: float
+    head_length: float
     #: (24,) vertebral-body + disc-below height per vertebra, VERTEBRAE order, unscaled.
     vertebra_heights_raw_m: np.ndarray
 

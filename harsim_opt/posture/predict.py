@@ -178,7 +178,7 @@ from ..body import Skeleton, check_rom
 from ..environment import Workplace
 from ..errors import InputError
 from .fastkin import Kinematics
-from .problem import TaskProblem, watchdog_merit
+from .problem import TaskProblem, task_costs, watchdog_merit
 from .qp import OsqpSolver, Pattern, QPMatrices, QPResult, QPTerms, assemble, solve_cvxpy
 from .reduced import ReducedMap, reduced_map
 from .resolve import resolve_task
@@ -445,7 +445,7 @@ class _Iterate:
     def enter_exact(self) -> None:
         """Into the exact form, the weighted errors ``w e`` as the first multipliers."""
         self.entry = self._snapshot()
-        self.y = {c.name: c.w * c.e for c in self.terms.costs}
+        self.y = {c.name: c.w * c.e for c in task_costs(self.terms)}
         self._use_exact(self.prob.terms(self.z, self.st, exact=True))
 
     def leave_exact(self, reason: str) -> None:

@@ -20,6 +20,7 @@ from ..errors import InputError
 from ..names import SIDES
 from .bodyparts import BodyPoint, body_point, penetration_points
 from .fastkin import Kinematics, KinState
+from .gaze import eye_point, gaze_term
 from .polygon import convex_hull, polygon_edges
 from .qp import ConstraintBlock, CostTerm, QPTerms
 from .reduced import ReducedMap
@@ -34,6 +35,9 @@ ISCHIA_FROM_BACKREST = 0.13
 
 #: The elastic form's slack groups (:mod:`.qp`), one per kind of softened constraint block.
 SLACK_GROUPS = ("feet", "balance", "rest", "penetration", "hamstrings")
+#: Soft cost terms: part of the objective in every form (never exact equalities), without
+#: multiplier shifts, not task errors (they do not decide convergence or feasibility).
+SOFT_COSTS = ("gaze",)
 #: Weighted errors (per m) below which a point's second-order term is skipped.
 FORCE_FLOOR = 1e-6
 #: Penalty ``ρ`` of the exact form's equality rows per unit of their task weight (the
@@ -113,6 +117,10 @@ class TaskProblem:
         self.pen = [(k, add(bp), bp.thickness, f"{bp.name} in {ob.label}")
                     for k, ob in enumerate(res.obstacles)
                     for _, bp in penetration_points(self.sk, ob.groups)]
+        self.i_eyes, self.sight = None, None
+        if res.look_at is not None:
+            eyes, self.sight = eye_point(self.sk)
+            self.i_eyes = add(eyes)
         self.points = points
         self.seg = np.array([segment_index(bp.segment) for bp in points], int)
         self.local = np.array([bp.local for bp in points]).reshape(-1, 3)
@@ -368,7 +376,7 @@ class TaskProblem:
 
     def near(self, terms: QPTerms) -> bool:
         """Whether every task error (without its shift) is within the Newton radius."""
-        for c in terms.costs:
+        for c in task_costs(terms):
             y = self.shifts.get(c.name)
             e = c.e if y is None else c.e - y / c.w
             if np.any(np.abs(e) > self.set.newton_radius):
@@ -378,7 +386,7 @@ class TaskProblem:
     def true_error(self, terms: QPTerms) -> float:
         """Largest task error without the shifts, m (rad)."""
         out = 0.0
-        for c in terms.costs:
+        for c in task_costs(terms):
             y = self.shifts.get(c.name)
             e = c.e if y is None else c.e - y / c.w
             out = max(out, float(np.max(np.abs(e))) if e.size else 0.0)
@@ -400,7 +408,7 @@ class TaskProblem:
         self.last_error = err
         change = 0.0
         cap = self.set.max_shift
-        for c in terms.costs:
+        for c in task_costs(terms):
             old = self.shifts.get(c.name, np.zeros_like(c.e))
             new = np.clip(c.w * c.e, -cap * c.w, cap * c.w)
             change = max(change, float(np.max(np.abs(new - old) / c.w)))
@@ -421,7 +429,8 @@ class TaskProblem:
                 forces[i] += B @ (c.w * e)
         self.deltas = {}
         st.forces = forces
-        st.near = not costs or max(float(np.max(np.abs(c.e))) for c in costs) \
+        tasks = [c for c in costs if c.name not in SOFT_COSTS]
+        st.near = not tasks or max(float(np.max(np.abs(c.e))) for c in tasks) \
             < self.set.newton_radius
         return replace(terms, costs=costs)
 
@@ -445,6 +454,7 @@ class TaskProblem:
                                       tuple(f"{c.name} [{k}]" for k in range(len(c.e))))
                       for c in costs] + blocks
             costs = []
+        costs += self._soft_costs(st)
         return QPTerms(self.rmap.names, z.copy(), self.z_ref, self.C,
                        np.full(n, s.damping), self.lower - z, self.upper - z, costs, blocks,
                        SLACK_GROUPS, s.slack_penalty, s.slack_quadratic).with_step(self.largest)
@@ -466,6 +476,16 @@ class TaskProblem:
             for i, B in at:
                 forces[i] += B @ (w * e)
         return costs, forces
+
+    def _soft_costs(self, st: IterateState) -> list[CostTerm]:
+        """The soft terms (:data:`SOFT_COSTS`): the gaze's view angle beyond the eyes'
+        comfortable turn, rad (:mod:`.gaze`)."""
+        if self.i_eyes is None:
+            return []
+        i = self.i_eyes
+        e, J = gaze_term(st.frames[self.seg[i], :3, :3], self.sight, st.points[i],
+                         self.res.look_at, st.J[i, :3], st.J[i, 3:])
+        return [CostTerm("gaze", J, e, np.full(2, self.set.gaze_weight), self._mask(i, 2))]
 
     # The task term builders yield (name, J, e, w, mask, at): Jacobian, error and weight of
     # the term, the structural pattern of J and, in ``at``, (point, B) with the term's
@@ -716,6 +736,11 @@ class TaskProblem:
     @property
     def feet_on_floor(self) -> bool:
         return bool(self.res.feet) or any(r.on_floor for r in self.res.rests)
+
+
+def task_costs(terms: QPTerms) -> list[CostTerm]:
+    """The task terms among the costs (not the :data:`SOFT_COSTS`)."""
+    return [c for c in terms.costs if c.name not in SOFT_COSTS]
 
 
 def watchdog_merit(terms: QPTerms, nu: float) -> float:

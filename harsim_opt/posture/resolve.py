@@ -64,6 +64,7 @@ class ResolvedTask:
     seat: Surface | None
     placement: tuple[float, float, float] | np.ndarray
     notes: tuple[str, ...]
+    look_at: np.ndarray | None = None  # (3,) world point the eyes look at, m
 
 
 def resolve_task(sk: Skeleton, task: Task, wp: Workplace, strategy) -> ResolvedTask:
@@ -91,7 +92,19 @@ def resolve_task(sk: Skeleton, task: Task, wp: Workplace, strategy) -> ResolvedT
     feet, placement = _feet(sk, task.feet) if task.feet is not None else ([], (0.0, 0.0, 0.0))
     return ResolvedTask(task.stance, neutral, tuple(targets), tuple(rests), tuple(thigh_hands),
                         tuple(feet), hold, tuple(wp.obstacles()), strat, seat, placement,
-                        tuple(notes))
+                        tuple(notes), _look_at(task, wp, targets))
+
+
+def _look_at(task: Task, wp: Workplace, targets: list[ResolvedTarget]) -> np.ndarray | None:
+    """The world point (m) the eyes look at: the midpoint of the (remaining) hand
+    targets, a workplace point or the task's own; None without ``look_at``."""
+    if task.look_at is None:
+        return None
+    if task.look_at == "hands":  # none left: a one-handed strategy dropped them
+        return np.mean([t.position for t in targets], axis=0) if targets else None
+    if isinstance(task.look_at, str):
+        return np.asarray(wp.point(task.look_at), float)
+    return np.asarray(task.look_at, float)
 
 
 def _targets(sk: Skeleton, task: Task, wp: Workplace, free: str | None,

@@ -47,6 +47,7 @@ class Settings:
     # task weights (relative to the discomfort weights, which are of order 1 per rad²)
     target_weight: float = 300.0  # per m²
     orientation_weight: float = 10.0  # per rad²
+    gaze_weight: float = 100.0  # per rad²: the view angle beyond the eyes' comfortable turn
     rest_weight: float = 300.0  # per m²
     # multiplier shifts (augmented Lagrangian)
     max_shift: float = 0.2  # m (rad): largest shift y / w of a task residual

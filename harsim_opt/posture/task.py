@@ -213,6 +213,10 @@ class Task:
         ``standing`` or ``sitting``; ``sitting_erect`` is available).
     preferred_hand : {"l", "r"}
         The hand that works in one-handed strategies.
+    look_at : "hands", str or (3,) float, optional
+        What the eyes look at (:mod:`harsim_opt.posture.gaze`): ``"hands"`` (the midpoint
+        of the hand targets), a workplace point (``"table.top"``) or a world point, m.
+        Default: nothing in particular (no gaze term).
     label : str
     """
 
@@ -225,6 +229,7 @@ class Task:
     seat: str | None = None
     neutral: str | None = None
     preferred_hand: str = "r"
+    look_at: str | tuple[float, float, float] | None = None
     label: str = ""
 
     def __post_init__(self):
@@ -242,6 +247,14 @@ class Task:
                 raise InputError("task.rests", r, "must be Rest objects")
         if self.preferred_hand not in SIDES:
             raise InputError("task.preferred_hand", self.preferred_hand, "must be 'l' or 'r'")
+        if self.look_at is not None and not isinstance(self.look_at, str):
+            point = np.asarray(self.look_at, float)
+            if point.shape != (3,) or not np.all(np.isfinite(point)):
+                raise InputError("task.look_at", self.look_at,
+                                 '"hands", a workplace point or [x, y, z] in m')
+            object.__setattr__(self, "look_at", tuple(float(v) for v in point))
+        if self.look_at == "hands" and not self.targets and self.hold is None:
+            raise InputError("task.look_at", self.look_at, "needs hand targets (or a hold)")
 
     @property
     def neutral_key(self) -> str:
