@@ -324,7 +324,8 @@ def scenario_posture(skeleton: Skeleton, posture: dict) -> np.ndarray:
 
 def predict_scenario_posture(scenario: Scenario, skeleton: Skeleton, *, predictor=None,
                              start=None):
-    """The posture prediction of a task-driven scenario (a :class:`PosturePrediction`).
+    """The posture prediction of a task-driven scenario (a :class:`PosturePrediction`),
+    the scenario's loads on the body balanced with it.
 
     ``predictor`` (a :class:`harsim_opt.posture.PosturePredictor` of this skeleton) and
     ``start`` (the previous posture of a sweep) let a sweep reuse the QP solver and warm
@@ -333,7 +334,8 @@ def predict_scenario_posture(scenario: Scenario, skeleton: Skeleton, *, predicto
     from .posture import PosturePredictor
 
     predictor = predictor or PosturePredictor(skeleton, scenario.workplace)
-    return predictor.solve(scenario.task, scenario.workplace, start=start)
+    return predictor.solve(scenario.task, scenario.workplace, start=start,
+                           loads=scenario.loads)
 
 
 def _line_of(text: str, value) -> int | None:

@@ -251,12 +251,12 @@ class PosturePredictor:
             self._maps[key] = reduced_map(self.skeleton, neutral, self.settings.spread)
         return self._maps[key]
 
-    def _problem(self, task: Task, workplace, strategy) -> TaskProblem:
+    def _problem(self, task: Task, workplace, strategy, loads=()) -> TaskProblem:
         if not isinstance(task, Task):
             raise InputError("task", task, "must be a harsim_opt.posture.Task")
         wp = workplace if workplace is not None else self.workplace
         strat = strategy if strategy is not None else self.strategy
-        res = resolve_task(self.skeleton, task, wp, strat)
+        res = resolve_task(self.skeleton, task, wp, strat, loads)
         if self._kin is None:
             self._kin = Kinematics(self.skeleton)
         return TaskProblem(self.skeleton, self.reduced_map(res.neutral), res, self.settings,
@@ -270,11 +270,12 @@ class PosturePredictor:
         return pat
 
     def build_qp(self, task: Task, workplace: Workplace | None = None, *, start=None,
-                 strategy=None, elastic: bool = False, exact: bool = False) -> QPProblem:
+                 strategy=None, elastic: bool = False, exact: bool = False,
+                 loads=()) -> QPProblem:
         """The first QP of a prediction (at ``start``), without solving it; ``elastic``
         gives its softened form, ``exact`` the form with the targets as equalities (and
         its curvature, with the multipliers of a :class:`PosturePrediction` ``start``)."""
-        prob = self._problem(task, workplace, strategy)
+        prob = self._problem(task, workplace, strategy, loads)
         z = prob.start(start)
         st = prob.state(z)
         terms = prob.terms(z, st, exact=exact)
@@ -312,29 +313,31 @@ class PosturePredictor:
         return res, soften
 
     def solve(self, task: Task, workplace: Workplace | None = None, *, start=None,
-              strategy=None) -> PosturePrediction:
+              strategy=None, loads=()) -> PosturePrediction:
         """Predict the posture for ``task`` in ``workplace`` (default: the predictor's),
         starting from ``start`` (a posture ``(N_DOF,)`` or a previous
-        :class:`PosturePrediction`; default: the placed neutral, arms seeded). A cold
+        :class:`PosturePrediction`; default: the placed neutral, arms seeded), with the
+        body also carrying ``loads`` (:class:`~harsim_opt.loads.PointLoad`, which move
+        the point the balance keeps inside the support polygon). A cold
         prediction that does not converge is repeated from the unseeded neutral with
         merit-raising steps rejected, and the one with the lower
         :attr:`PosturePrediction.merit` is kept (module docstring, "Restart")."""
         t0 = time.perf_counter()
-        pred = self._solve(task, workplace, start, strategy, seed=True)
+        pred = self._solve(task, workplace, start, strategy, loads, seed=True)
         if start is None and self.settings.seed_arms and not pred.converged:
-            other = self._solve(task, workplace, None, strategy, seed=False)
+            other = self._solve(task, workplace, None, strategy, loads, seed=False)
             if other.merit < pred.merit:
                 pred = replace(other, notes=other.notes + (
                     f"restarted with hanging arms: the seeded start did not converge "
                     f"(merit {pred.merit:.4g}, here {other.merit:.4g})",))
         return replace(pred, solve_time=time.perf_counter() - t0)
 
-    def _solve(self, task: Task, workplace, start, strategy, *, seed: bool
+    def _solve(self, task: Task, workplace, start, strategy, loads, *, seed: bool
                ) -> PosturePrediction:
         """One prediction from ``start``; ``seed``: a cold start's arms are seeded, and
         merit-raising large steps are kept (``False``: the restart, which rejects them)."""
         t0 = time.perf_counter()
-        prob = self._problem(task, workplace, strategy)
+        prob = self._problem(task, workplace, strategy, loads)
         it = _Iterate(prob, start, seed, partial(self._step, reset=set(), prob=prob))
         while it.status is None and len(it.statuses) < it.budget:
             it.iterate()
@@ -552,22 +555,22 @@ def _damping(lam: float, worse_step: bool, s: Settings) -> float:
 
 
 def predict_posture(skeleton: Skeleton, task: Task, workplace: Workplace | None = None, *,
-                    strategy=None, start=None, settings: Settings | None = None
+                    strategy=None, start=None, settings: Settings | None = None, loads=()
                     ) -> PosturePrediction:
     """Predict the posture of ``skeleton`` doing ``task`` in ``workplace`` (see
     :class:`PosturePredictor`; for sweeps keep one predictor and pass the previous result
     as ``start``)."""
     return PosturePredictor(skeleton, workplace, strategy=strategy, settings=settings).solve(
-        task, start=start)
+        task, start=start, loads=loads)
 
 
 def build_qp(skeleton: Skeleton, task: Task, workplace: Workplace | None = None, *,
              strategy=None, start=None, settings: Settings | None = None,
-             elastic: bool = False, exact: bool = False) -> QPProblem:
+             elastic: bool = False, exact: bool = False, loads=()) -> QPProblem:
     """The first QP of a prediction, without solving it (:meth:`PosturePredictor.build_qp`)."""
     return PosturePredictor(skeleton, workplace, strategy=strategy,
                             settings=settings).build_qp(task, start=start, elastic=elastic,
-                                                        exact=exact)
+                                                        exact=exact, loads=loads)
 
 
 __all__ = ["DEFAULT_WEIGHTS", "HandTarget", "PosturePrediction", "PosturePredictor",

@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from ..body import Skeleton, coupled_limits, landmark, pose
 from ..body.kinematics import segment_index
+from ..constants import GRAVITY
 from ..errors import InputError
 from ..names import SIDES
 from .bodyparts import BodyPoint, body_point, penetration_points
@@ -117,6 +118,7 @@ class TaskProblem:
         self.pen = [(k, add(bp), bp.thickness, f"{bp.name} in {ob.label}")
                     for k, ob in enumerate(res.obstacles)
                     for _, bp in penetration_points(self.sk, ob.groups)]
+        self.i_loads = [add(bp) for bp, _, _ in res.loads]
         self.i_eyes, self.sight = None, None
         if res.look_at is not None:
             eyes, self.sight = eye_point(self.sk)
@@ -326,15 +328,41 @@ class TaskProblem:
         J_com_dof = kin.com_jacobian(ks)
         J_com = J_com_dof @ S
         com_body = ks.body_com
-        com = com_body
+        com, J_com = self._balance_point(com_body, J_com, self._carried(world, J))
+        return IterateState(q, frames, world, J, com_body, com, J_com, ks, lin, J_com_dof)
+
+    def _carried(self, world: np.ndarray, J: np.ndarray):
+        """What the body carries besides its weight, as (point m, its Jacobian, force N,
+        moment N·m): a held object's weight at its centre of mass (which moves with the
+        grips' midpoint) and the scenario's loads."""
+        out = []
         if self.res.hold is not None and self.res.hold[1] > 0:
             _, m, _, offset = self.res.hold
-            M = kin.M
-            c_obj = world[self.i_hold].mean(axis=0) + offset
-            J_obj = J[self.i_hold, :3].mean(axis=0)
-            com = (M * com_body + m * c_obj) / (M + m)
-            J_com = (M * J_com + m * J_obj) / (M + m)
-        return IterateState(q, frames, world, J, com_body, com, J_com, ks, lin, J_com_dof)
+            out.append((world[self.i_hold].mean(axis=0) + offset,
+                        J[self.i_hold, :3].mean(axis=0), np.array([0.0, 0.0, -m * GRAVITY]),
+                        np.zeros(3)))
+        for (_, force, moment), i in zip(self.res.loads, self.i_loads, strict=True):
+            out.append((world[i], J[i, :3], force, moment))
+        return out
+
+    def _balance_point(self, com: np.ndarray, J_com: np.ndarray, carried):
+        """Where the floor's vertical reaction must act for the body (weight ``M g`` at
+        ``com``) and what it carries to be in moment balance, m, and its Jacobian: the
+        centre of mass when everything carried is a weight (``x = (M g c + Σ m g p) / R``
+        with ``R`` the total weight); a horizontal force ``F`` at height ``z`` moves it by
+        ``F z / R``, a moment ``M_y`` by ``M_y / R`` (``-M_x / R`` in y). Its height is the
+        weight-averaged height. Unchanged if the loads lift the body (``R <= 0``)."""
+        W = self.kin.M * GRAVITY
+        R = W - sum(f[2] for _, _, f, _ in carried)
+        if not carried or R <= 0.0:
+            return com, J_com
+        num, J_num = W * com, W * J_com
+        for p, Jp, f, m in carried:
+            num = num + np.array([-f[2] * p[0] + f[0] * p[2] + m[1],
+                                  -f[2] * p[1] + f[1] * p[2] - m[0], -f[2] * p[2]])
+            J_num = J_num + np.vstack([-f[2] * Jp[0] + f[0] * Jp[2],
+                                       -f[2] * Jp[1] + f[1] * Jp[2], -f[2] * Jp[2]])
+        return num / R, J_num / R
 
     def polygon(self, st: IterateState) -> np.ndarray:
         """Support polygon vertices (counter-clockwise), m."""
@@ -548,7 +576,7 @@ class TaskProblem:
                                SLACK_GROUPS.index("feet"), self.feet_labels)
 
     def _balance_block(self, st: IterateState) -> ConstraintBlock | None:
-        """The centre of mass (with a held object's) inside the support polygon shrunk by
+        """The balance point (:meth:`_balance_point`) inside the support polygon shrunk by
         the balance margin, m: one row per edge, unused rows free; sets
         ``st.balance_normals``. None without a support polygon."""
         if not self.poly_capacity:
@@ -674,17 +702,28 @@ class TaskProblem:
 
     def _balance_force(self, st: IterateState, yb, forces: np.ndarray) -> np.ndarray | None:
         """The balance rows' multipliers ``yb`` as a force at the body's centre of mass;
-        a held object's share is added to ``forces`` at the holding hands."""
+        the shares of what it carries (:meth:`_balance_point`: the rows' derivatives by
+        those points) are added to ``forces`` at their points (a held object's at the
+        holding hands)."""
         if yb is None or st.balance_normals is None or len(yb) != len(st.balance_normals):
             return None
         f = np.zeros(3)
-        f[:2] = yb @ st.balance_normals  # the balance rows' force at the centre of mass
-        if self.res.hold is None or self.res.hold[1] <= 0:
+        f[:2] = yb @ st.balance_normals  # the balance rows' force at the balance point
+        carried = [f_ for _, _, f_, _ in self._carried(st.points, st.J)]
+        W = self.kin.M * GRAVITY
+        R = W - sum(c[2] for c in carried)
+        if not carried or R <= 0.0:
             return f
-        m, M = self.res.hold[1], self.kin.M
-        for i in self.i_hold:
-            forces[i] += f * m / (M + m) / len(self.i_hold)
-        return f * M / (M + m)
+        shares = [np.array([-c[2] * f[0], -c[2] * f[1], c[0] * f[0] + c[1] * f[1]]) / R
+                  for c in carried]
+        k = 0
+        if self.res.hold is not None and self.res.hold[1] > 0:
+            for i in self.i_hold:
+                forces[i] += shares[0] / len(self.i_hold)
+            k = 1
+        for i, share in zip(self.i_loads, shares[k:], strict=True):
+            forces[i] += share
+        return f * W / R
 
     def exact_duals(self, terms: QPTerms, duals: Mapping[str, np.ndarray], dz: np.ndarray,
                     penalties: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:

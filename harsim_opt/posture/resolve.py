@@ -5,6 +5,7 @@ object, obstacles, the seat and the strategy), the fixed input of a
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,6 +15,8 @@ from ..environment import Workplace
 from ..environment.items import Obstacle
 from ..environment.surfaces import Surface
 from ..errors import InputError
+from ..loads.applied import resolve_point
+from ..loads.model import PointLoad
 from ..names import SIDES
 from .bodyparts import BodyPoint, body_point, expand_part, thigh_hand_rest
 from .strategies import Strategy, resolve_strategy
@@ -65,11 +68,15 @@ class ResolvedTask:
     placement: tuple[float, float, float] | np.ndarray
     notes: tuple[str, ...]
     look_at: np.ndarray | None = None  # (3,) world point the eyes look at, m
+    #: the scenario's loads on the body: (point, force N, moment N·m, world axes)
+    loads: tuple[tuple[BodyPoint, np.ndarray, np.ndarray], ...] = ()
 
 
-def resolve_task(sk: Skeleton, task: Task, wp: Workplace, strategy) -> ResolvedTask:
+def resolve_task(sk: Skeleton, task: Task, wp: Workplace, strategy,
+                 loads: Sequence[PointLoad] = ()) -> ResolvedTask:
     """``task`` in ``wp`` resolved for ``sk``; ``strategy`` (None: the task's own) may drop
-    the free hand's targets and place that hand (one-handed strategies)."""
+    the free hand's targets and place that hand (one-handed strategies); ``loads`` (the
+    scenario's, on body segments) join the balance."""
     strat = resolve_strategy(strategy if strategy is not None else task.strategy)
     one = strat is not None and strat.one_handed
     free = "l" if task.preferred_hand == "r" else "r"
@@ -92,7 +99,17 @@ def resolve_task(sk: Skeleton, task: Task, wp: Workplace, strategy) -> ResolvedT
     feet, placement = _feet(sk, task.feet) if task.feet is not None else ([], (0.0, 0.0, 0.0))
     return ResolvedTask(task.stance, neutral, tuple(targets), tuple(rests), tuple(thigh_hands),
                         tuple(feet), hold, tuple(wp.obstacles()), strat, seat, placement,
-                        tuple(notes), _look_at(task, wp, targets))
+                        tuple(notes), _look_at(task, wp, targets),
+                        tuple(_load(sk, ld) for ld in loads))
+
+
+def _load(sk: Skeleton, load: PointLoad) -> tuple[BodyPoint, np.ndarray, np.ndarray]:
+    """A load's body point (in its segment's frame), force and moment."""
+    if not isinstance(load, PointLoad):
+        raise InputError("loads", load, "must be harsim_opt.loads.PointLoad objects")
+    local = resolve_point(sk, load.segment, load.point)
+    bp = BodyPoint(load.label or f"load on {load.segment}", load.segment, local)
+    return bp, load.force, load.moment
 
 
 def _look_at(task: Task, wp: Workplace, targets: list[ResolvedTarget]) -> np.ndarray | None:

@@ -56,10 +56,12 @@ class PosturePrediction:
         strategy bounds, ``hamstrings_l``/``_r`` (the knee-dependent hip flexion limit),
         ``balance``, ``penetration <point> in <obstacle>``.
     balance_margin : float
-        Distance of the (combined) centre of mass inside the unshrunk support polygon, m
-        (negative outside; nan when there is no polygon).
+        Distance of the balance point inside the unshrunk support polygon, m (negative
+        outside; nan when there is no polygon).
     centre_of_mass : ndarray (3,)
-        Centre of mass of body and held object, m.
+        The balance point, m: the centre of mass of body and held object, moved by the
+        loads the body carries (where the floor's vertical reaction must act; with
+        weights only, the combined centre of mass).
     support_polygon : ndarray (k, 2)
         Vertices of the support polygon (counter-clockwise), m.
     clearance : float
