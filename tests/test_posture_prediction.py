@@ -26,6 +26,7 @@ from harsim_opt.body.kinematics import segment_index, to_world
 from harsim_opt.constants import GRAVITY
 from harsim_opt.environment import Crate, Seat, Table, Workplace
 from harsim_opt.errors import InputError
+from harsim_opt.evaluate import evaluate
 from harsim_opt.loads.model import PointLoad, Support
 from harsim_opt.posture import (
     HandTarget,
@@ -214,12 +215,27 @@ def test_one_handed_and_supported_strategies(sk):
     assert sup.feasible, (sup.status, sup.target_distance, sup.rest_distance)
     (support,) = sup.supports
     assert isinstance(support, Support) and support.segment == "hand_l"
-    assert support.kind == "contact"
+    assert support.kind == "contact" and support.push  # it leans: presses as helps
     np.testing.assert_allclose(support.directions, [[0, 0, 1]])
     assert sup.rest_distance["grip_l on table.top"] < 1e-3
     thigh = predict_posture(sk, Task.lift("crate"), wp, strategy="one-handed-thigh")
     assert thigh.rest_distance["grip_l on thigh_l"] < 1e-3 and thigh.supports == ()
     assert any("self-contact" in n for n in thigh.notes)
+
+
+def test_the_supporting_hand_relieves_the_spine():
+    """The example's supported lift: the free hand presses on the table in front-left
+    (the strategy's rest is a push) and the peak IDP is lower than in the same posture
+    without the hand's support."""
+    sc = load_scenario(Path(__file__).parents[1] / "studies" / "scenarios"
+                       / "lift_crate_floor_one_handed_supported.toml")
+    ev, _ = evaluate_scenario(sc)
+    (push,) = [s for s in ev.supports if s.kind == "push"]
+    assert push.force[0, 2] > 50.0 and ev.prediction["feasible"]
+    pred = predict_posture(build_skeleton(sc.subject), sc.task, sc.workplace)
+    unsupported = evaluate(build_skeleton(sc.subject), pred.q[None], pred.loads,
+                           [s for s in pred.supports if not s.push])
+    assert ev.idp[0].max() < 0.8 * unsupported.idp[0].max()
 
 
 # --- environment: penetration, sitting, infeasible starts --------------------------------

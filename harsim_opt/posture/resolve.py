@@ -185,7 +185,7 @@ def _free_hand(sk: Skeleton, wp: Workplace, mode: str, free: str, notes: list[st
     if mode == "table":
         tops = [n for n in wp if wp[n].kind in ("table", "shelf")]
         if tops:
-            return _resolve_rest(sk, wp, Rest(f"grip_{free}", f"{tops[0]}.top",
+            return _resolve_rest(sk, wp, Rest(f"grip_{free}", f"{tops[0]}.top", push=True,
                                        label=f"grip_{free} on {tops[0]}.top")), []
         notes.append("supported: no table or shelf, the free hand rests on its thigh")
         mode = "thigh"
