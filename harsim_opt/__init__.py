@@ -6,7 +6,8 @@ The Python API mirrors the ``harsim-opt`` command:
 * ``evaluate`` (joint loads and IDP of postures), ``load_scenario`` and
   ``evaluate_scenario`` — ``evaluate``;
 * ``predict_posture`` (task-driven posture prediction);
-* ``load_study`` and ``run_study`` — ``run``; ``run_validation`` — ``validate``.
+* ``load_study`` and ``run_study`` — ``run`` (``write_study_report`` its page);
+  ``run_validation`` — ``validate`` (``write_validation_report``).
 
 Names are imported on first use, except ``evaluate``, which shares its name with its
 module and is bound here so that ``harsim_opt.evaluate`` is always the function.
@@ -32,6 +33,8 @@ _API = {
     "load_study": "harsim_opt.study",
     "run_study": "harsim_opt.study",
     "run_validation": "harsim_opt.validation.run",
+    "write_study_report": "harsim_opt.report",
+    "write_validation_report": "harsim_opt.validation.report",
 }
 
 __all__ = sorted([*_API, "evaluate"])
