@@ -59,13 +59,7 @@ from .fem import (
 from .loads.applied import Wrenches, external, gravity, support_points
 from .loads.model import PointLoad, Support, floor_clamp
 from .loads.push import push_forces, sole_corners
-from .loads.transfer import (
-    ARM_NODES,
-    LOWER_BODY,
-    arm_net_force,
-    nodal_wrenches,
-    spine_weights,
-)
+from .loads.transfer import LOWER_BODY, nodal_wrenches, spine_weights
 from .names import (
     ARM_JOINTS,
     ARM_SEGMENTS,
@@ -75,7 +69,6 @@ from .names import (
     LEVELS,
     SEGMENTS,
     SIDES,
-    VERTEBRAE,
 )
 from .posture.polygon import convex_hull, polygon_edges
 from .pressure import PressureModel, disc_areas, intradiscal_pressure
@@ -111,10 +104,6 @@ _BRANCH_MEMBERS = np.array([[name in part for name in SEGMENTS] for part in _BRA
 #: only the relative stiffness matters, and only where supports make it indeterminate.
 _LIMB_RADIUS = 0.02
 _LIMB_E = 1.0e9
-#: Largest number of spine solves while the arm-load group settles: a support on an arm
-#: can flip the arm's net force on the trunk, and with it the group (T1-T3 or C3-C7)
-#: that carries the arm's loads; postures still flipping after this many get a warning.
-_ARM_ITERATIONS = 4
 #: Shear stiffness of a sticking contact, N/m per point (skin, tissue and upholstery
 #: under it): a model assumption (U). Sticking points on one segment share a
 #: tangential load through it (rigid rows there would be redundant).
@@ -265,9 +254,8 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     push_results, unbalanced = _pushes(sk, p, applied, pushes, base, feet_on_floor, nodes,
                                        axes, model)
     applied = applied + _as_wrenches(push_results, p.n)  # a push acts like a load
-    spine, relax, upper_results, sacrum, notes = _solve_spine(sk, p, nodes, axes, applied,
-                                                              upper, modulus)
-    warnings += notes
+    spine, relax, upper_results, sacrum = _solve_spine(sk, p, nodes, axes, applied, upper,
+                                                       modulus)
     lower_results = _solve_lower_body(sk, p, applied, lower, sacrum, nodes[:, 0])
     everything = applied + _as_wrenches(list(upper_results) + lower_results, p.n)
     residual = _equilibrium_residual(everything)
@@ -309,41 +297,23 @@ class _Fixed:
 
 
 def _solve_spine(sk, p, nodes, axes, applied: Wrenches, supports, modulus):
-    """Spine FEM with the arm transfer group chosen (and re-chosen) from each arm's net
-    force on the trunk. Returns the solution, relaxation, support results, the wrench
-    the spine puts on the sacrum (global, about node 0) and warnings for postures whose
-    group did not settle."""
+    """Spine FEM. Returns the solution, relaxation, support results and the wrench the
+    spine puts on the sacrum (global, about node 0)."""
     sec = vertebra_sections(sk.subject)
     model = ChainModel(nodes, axes, sec.A, sec.I_sagittal, sec.I_lateral, sec.J)
-    superior = axes[:, VERTEBRAE.index("T1"), 0]
     seg = np.array([segment_index(s.segment) for s in supports], int)
     local = support_points(sk, p, supports)
-    arm_force = {side: arm_net_force(applied, side, superior) for side in SIDES}
-    toward = {side: arm_force[side] > 0.0 for side in SIDES}
-    unsettled = np.zeros(p.n, bool)
-    for _ in range(_ARM_ITERATIONS):
-        w_loads = spine_weights(applied.segment, toward)
-        f = nodal_wrenches(w_loads, applied.point, applied.force, applied.moment, nodes)
-        fem_supports = [Clamp(0)] + _fem_supports(supports, seg, local, toward, nodes)
-        if modulus is None:
-            relax = relax_modulus(model, f, fem_supports)
-        else:
-            sol = solve_chain(model, modulus, f, fem_supports)
-            relax = _Fixed(np.full(p.n, float(modulus)), np.full(p.n, "fixed"), sol)
-        results = _support_results(supports, relax.solution.support_reactions[1:], local,
-                                   seg)
-        reactions = _as_wrenches(results, p.n)
-        new = {side: arm_force[side] + arm_net_force(reactions, side, superior) > 0.0
-               for side in SIDES}
-        unsettled = np.any([new[s] != toward[s] for s in SIDES], axis=0)
-        if not unsettled.any():
-            break
-        toward = new
-    notes = [PostureWarning("the arms' supports keep flipping their net force on the trunk, "
-                            "so the arm-load group (T1-T3 or C3-C7) did not settle; the last "
-                            "solve is kept", int(n)) for n in np.flatnonzero(unsettled)]
+    f = nodal_wrenches(spine_weights(applied.segment), applied.point, applied.force,
+                       applied.moment, nodes)
+    fem_supports = [Clamp(0)] + _fem_supports(supports, seg, local, nodes)
+    if modulus is None:
+        relax = relax_modulus(model, f, fem_supports)
+    else:
+        sol = solve_chain(model, modulus, f, fem_supports)
+        relax = _Fixed(np.full(p.n, float(modulus)), np.full(p.n, "fixed"), sol)
+    results = _support_results(supports, relax.solution.support_reactions[1:], local, seg)
     clamp = relax.solution.support_reactions[0].values  # wrench of the clamp on node 0
-    return relax.solution, relax, tuple(results), -clamp, notes
+    return relax.solution, relax, tuple(results), -clamp
 
 
 def _pushes(sk, p, applied: Wrenches, pushes, base, feet_on_floor: bool, nodes, axes,
@@ -386,18 +356,14 @@ def _as_wrenches(results: Sequence[SupportResult], n: int) -> Wrenches:
     return out
 
 
-def _fem_supports(supports, seg, points, toward, nodes):
+def _fem_supports(supports, seg, points, nodes):
     """FEM supports for the spine-borne ones: rows coupling each support point to the
     nodes its segment's loads go to (same weights as the loads)."""
+    weights = spine_weights(seg)  # (k, 25)
     out = []
-    if not supports:
-        return out
-    weights = spine_weights(seg, toward)  # (n, k, 25)
     for i, s in enumerate(supports):
-        used = np.flatnonzero(weights[:, i].any(axis=0))
-        if SEGMENTS[seg[i]].rsplit("_", 1)[0] in ARM_SEGMENTS:
-            used = ARM_NODES  # fixed node list; the weights pick the group per posture
-        w = weights[:, i, used]
+        used = np.flatnonzero(weights[i])
+        w = weights[i, used]
         out.append(_fem_support(s, [int(j) for j in used], lambda d, m, i=i, w=w, used=used:
                                 point_rows(points[:, i], nodes[:, used], d, weights=w,
                                            moments=m)))

@@ -28,3 +28,7 @@ def test_case2_compared_level_by_level_with_table3(capsys):
     lumbar = cmp.iloc[:5]
     assert np.all(lumbar.axial_N > 9.81 * (20 + 25)) and np.all(lumbar.axial_N < 9.81 * 70)
     assert np.all(ev.loads[0, :5, 4] > 0)
+    # the crate reaches the spine at T1-T3, as in Table 3: C7/T1 carries the head and
+    # neck only (under 8 kg), without the crate's moment
+    c7t1 = cmp.set_index("level").loc["C7/T1"]
+    assert c7t1.axial_N < 9.81 * 8 and abs(c7t1.moment_Nm) < 5.0

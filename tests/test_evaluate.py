@@ -84,6 +84,53 @@ def test_internal_forces_equal_statics_sum():
         assert np.max(np.abs(got[:, 3:] - m)) < 1e-9 * scale
 
 
+@pytest.mark.parametrize("hand_force", [[0.0, 0.0, -98.1], [30.0, -10.0, 150.0]])
+def test_arm_loads_enter_the_spine_at_t1_t3_only(hand_force):
+    """Whichever way the hands are loaded (a held crate, or the hands pushed up), C7/T1
+    carries only the head and the cervical vertebrae above it (the statics of their
+    weights), and the arms' weights and hand loads enter at the upper levels of T1, T2
+    and T3, a third at each: C7/T1, T1/T2, T2/T3 and T3/T4 carry 0, 1/3, 2/3 and all of
+    their resultant, besides the weights of the vertebrae above each level."""
+    from harsim_opt.body import landmark, pose, spine_geometry
+    from harsim_opt.names import ARM_SEGMENTS
+
+    q = postures(4, 21, scale=0.3)
+    loads = [PointLoad(f"hand_{s}", hand_force, f"grip_{s}") for s in "lr"]
+    ev = evaluate(SK, q, loads)
+    p = pose(SK, q)
+    nodes, axes = spine_geometry(p)
+    weight = np.zeros(p.com.shape)
+    weight[..., 2] = -GRAVITY * SK.mass
+
+    def weights_of(segments, about):
+        """Resultant force and moment about ``about`` of the segments' weights."""
+        i = [SEGMENTS.index(s) for s in segments]
+        return (weight[:, i].sum(axis=1),
+                np.cross(p.com[:, i] - about[:, None], weight[:, i]).sum(axis=1))
+
+    arms = [f"{a}_{side}" for side in "lr" for a in ARM_SEGMENTS]
+    c7t1 = LEVELS.index("C7/T1")
+    for third in range(4):
+        k = c7t1 - third                                  # C7/T1, T1/T2, T2/T3, T3/T4
+        about = nodes[:, k]
+        force, moment = weights_of(("head",) + VERTEBRAE[k:], about)  # what lies above
+        arm_force, arm_moment = weights_of(arms, about)
+        for side in "lr":
+            lever = landmark(SK, p, f"grip_{side}") - about
+            arm_force = arm_force + hand_force
+            arm_moment = arm_moment + np.cross(lever, hand_force)
+        force = force + third / 3 * arm_force
+        moment = moment + third / 3 * arm_moment
+        f, m = _local(axes[:, k], force), _local(axes[:, k], moment)
+        f[:, 0] *= -1  # compression positive
+        got = ev.loads[:, k]
+        scale = np.abs(force).max() + np.abs(moment).max()
+        assert np.max(np.abs(got[:, :3] - f)) < 1e-9 * scale
+        assert np.max(np.abs(got[:, 3:] - m)) < 1e-9 * scale
+    # none of the hand loads at C7/T1: only the head and neck, under 8 kg
+    assert np.all(ev.loads[:, c7t1, 0] < 9.81 * 8.0)
+
+
 def test_internal_forces_do_not_depend_on_modulus():
     q = postures(3, 5)
     loads = [PointLoad("hand_l", [0, 0, -100.0], "grip_l")]

@@ -65,11 +65,12 @@ def balanced(ev, k=0) -> bool:
     (0.1, None, "harsim"), (0.0, 0, "harsim"), (0.05, 3, "harsim"), (0.12, 7, "harsim"),
     (-0.08, 2, "sided"), (0.1, None, "physiological")])
 def test_no_other_force_relieves_more_than_the_push(flexion, seed, model):
-    """Optimality checked through the full evaluator (spine FEM with its arm-load rule,
-    lower body): the push's force applied as a plain load reproduces the evaluation, and
-    scaled versions of it that keep the body balanced give a larger disc sum. With
-    ``flexion = 0`` the best push sits where the arm-load group would flip; leaning back
-    (``flexion < 0``) with the ``sided`` model, extension moments meet the flexor arm."""
+    """Optimality checked through the full evaluator (spine FEM, lower body): the push's
+    force applied as a plain load reproduces the evaluation, and scaled versions of it
+    that keep the body balanced give a larger disc sum. With ``flexion = 0`` (an upright
+    trunk) the best push all but cancels the lumbar flexion moment, where the muscle's
+    pull has its kink; leaning back (``flexion < 0``) with the ``sided`` model, extension
+    moments meet the flexor arm."""
     q = bent(flexion=flexion, seed=seed)
     push = Support("hand_r", "contact", UP, point="grip_r", push=True, label="hand")
     ev = evaluate(SK, q, supports=[push], pressure_model=model)
@@ -234,8 +235,7 @@ def test_the_clarabel_program_matches_its_cvxpy_reference(seed):
                        A_push @ held0[:R] + A_base @ held0[R:] + A_free @ rng.normal(size=3),
                        contacts, flexor_arm=FLEXOR_MOMENT_ARM,
                        level_weights=rng.uniform(0.3, 1.0, K) if seed % 2 else None)
-    sol = solve_program(prog)
-    np.testing.assert_allclose(sol.x, _cvxpy_reference(prog), atol=1e-4)
+    np.testing.assert_allclose(solve_program(prog), _cvxpy_reference(prog), atol=1e-4)
 
 
 def test_a_capped_push_presses_at_most_its_cap():
@@ -302,9 +302,9 @@ def test_the_programs_level_loads_are_the_evaluators(monkeypatch):
     seen = []
 
     def spy(prog):
-        sol = solve_program(prog)
-        seen.append((prog, sol))
-        return sol
+        x = solve_program(prog)
+        seen.append((prog, x))
+        return x
 
     monkeypatch.setattr(push_module, "solve_program", spy)
     files = ["studies/scenarios/reach_across_table_hand_push.toml",
@@ -313,12 +313,11 @@ def test_the_programs_level_loads_are_the_evaluators(monkeypatch):
     for name in files:
         seen.clear()
         ev, _ = evaluate_scenario(load_scenario(Path(__file__).parents[1] / name))
-        prog, sol = min(((p, s) for p, s in seen if s is not None),
-                        key=lambda c: c[1].objective)
+        ((prog, x),) = seen  # one program for the one posture
         K = len(prog.N0)
-        np.testing.assert_allclose((prog.N0 + prog.Na @ sol.x) / 1e-3, ev.compression[0, :K],
+        np.testing.assert_allclose((prog.N0 + prog.Na @ x) / 1e-3, ev.compression[0, :K],
                                    atol=1e-6)
-        moments = (prog.M0 + prog.Ma @ sol.x) / 1e-3
+        moments = (prog.M0 + prog.Ma @ x) / 1e-3
         np.testing.assert_allclose(moments[:, 0], ev.flexion[0, :K], atol=1e-6)
         np.testing.assert_allclose(moments[:, 1], ev.lateral[0, :K], atol=1e-6)
         flexions.append((ev.flexion[0, :K], ev.lateral[0, :K]))

@@ -27,10 +27,8 @@ The small ``ε`` (1e-6 per N²) picks the least push among equally relieving one
 M_k are the statics of everything above level k as the spine model carries it (the
 transfer rule of :mod:`harsim_opt.loads.transfer`), affine in ``x``; passive supports on
 the spine-borne segments are left out of this choice (they then share the rest by
-stiffness, with the pushes applied as loads). The arm-load rule makes N_k and M_k jump
-where a push flips the sign of its arm's net force on the trunk: each side of that
-switch is its own program and the better is kept. Where no push lets the floor and the
-seat hold the body, the pushes carry nothing (the evaluation warns). Limb strength is
+stiffness, with the pushes applied as loads). Where no push lets the floor and the seat
+hold the body, the pushes carry nothing (the evaluation warns). Limb strength is
 not limited unless the task caps a push (``max_force``; no strength data in the project's
 references): the arm and leg joint loads a push asks for are in the evaluation.
 
@@ -42,9 +40,8 @@ tests check it against the same program written in cvxpy.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
-from itertools import product
 
 import numpy as np
 import scipy.sparse as sp
@@ -53,11 +50,11 @@ from ..anthropometry import dimensions
 from ..body.kinematics import Pose, landmark, segment_index
 from ..body.skeleton import Skeleton
 from ..errors import NumericalError
-from ..names import LEVELS, SIDES, VERTEBRAE
+from ..names import LEVELS
 from ..pressure import HARSIM_MOMENT_ARM
 from .applied import Wrenches
 from .model import Support
-from .transfer import ARM_MASK, arm_net_force, nodal_wrenches, spine_weights
+from .transfer import nodal_wrenches, spine_weights
 
 __all__ = ["PushProgram", "PushSolution", "push_forces", "sole_corners", "solve_program"]
 
@@ -66,9 +63,6 @@ _LEVELS = len(LEVELS) - 2
 #: The problem is posed in kN (forces) and kN·m: in N, Clarabel misreads some well-posed
 #: problems as infeasible.
 _KN = 1e-3
-#: How far (kN) an arm's net force is kept from the arm-load rule's switch: the best
-#: push may lie at the switch, and the evaluator must read it on the program's side.
-_GROUP_MARGIN = 1e-6
 #: Weight λ of the summed disc compressions beside the peak: among pushes that give the
 #: same peak, the one that relieves the other levels most.
 _SUM_WEIGHT = 0.01
@@ -117,11 +111,11 @@ class PushProgram:
     ``(K, 2, R)``); equilibrium reads ``A_push x + A_base lam +
     A_free f = b``; ``contacts`` lists ``(row, μ)`` of every contact over ``[x; lam]``:
     that row (its normal) pushes and, with μ > 0, the next two (its tangents) stay within
-    μ times it; ``G x <= h`` holds each arm's pushes to one side of the arm-load rule;
-    ``caps`` lists ``(row, largest normal force)`` of the pushes that have one; ``arm``
-    and ``flexor_arm`` (m) are the pressure model's muscle arms and ``level_weights (K,)``
-    its pressure per newton at each level relative to the largest (None: one area, all
-    1), so that the program relieves the pressure, not only the force."""
+    μ times it; ``caps`` lists ``(row, largest normal force)`` of the pushes that have
+    one; ``arm`` and ``flexor_arm`` (m) are the pressure model's muscle arms and
+    ``level_weights (K,)`` its pressure per newton at each level relative to the largest
+    (None: one area, all 1), so that the program relieves the pressure, not only the
+    force."""
 
     N0: np.ndarray
     Na: np.ndarray
@@ -132,20 +126,10 @@ class PushProgram:
     A_free: np.ndarray
     b: np.ndarray
     contacts: tuple
-    G: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    h: np.ndarray = field(default_factory=lambda: np.zeros(0))
     caps: tuple = ()
     arm: float = HARSIM_MOMENT_ARM
     flexor_arm: float = HARSIM_MOMENT_ARM
     level_weights: np.ndarray | None = None
-
-
-@dataclass(frozen=True)
-class ProgramSolution:
-    """``x`` the push rows (kN) and ``objective`` the program's optimal value."""
-
-    x: np.ndarray
-    objective: float
 
 
 @dataclass(frozen=True)
@@ -167,10 +151,10 @@ class _Layout:
 
 
 @lru_cache(maxsize=64)
-def _layout(R: int, B: int, F: int, contacts: tuple, caps: tuple, G_rows: int) -> _Layout:
+def _layout(R: int, B: int, F: int, contacts: tuple, caps: tuple) -> _Layout:
     """The layout of programs with ``R`` push rows, ``B`` base rows, ``F`` free base
-    components, these ``contacts``, capped rows ``caps`` and ``G_rows`` group rows (rows
-    and unknowns as in :func:`solve_program`)."""
+    components, these ``contacts`` and capped rows ``caps`` (rows and unknowns as in
+    :func:`solve_program`)."""
     import clarabel
 
     K = _LEVELS
@@ -183,7 +167,7 @@ def _layout(R: int, B: int, F: int, contacts: tuple, caps: tuple, G_rows: int) -
     fi, mu = friction[:, 0].astype(int), friction[:, 1]
     fr = 3 * np.arange(len(fi))
     sizes = {"eq": 6, "N": K, "t": K, "p": K, "g+": K, "g-": K, "normal": len(normals),
-             "soc": 3 * K, "friction": 3 * len(fi), "cap": len(caps), "G": G_rows}
+             "soc": 3 * K, "friction": 3 * len(fi), "cap": len(caps)}
     at = dict(zip(sizes, np.cumsum([0, *sizes.values()])[:-1], strict=True))
 
     def dense(row0, rows: int, cols: int, step: int = 1):
@@ -197,9 +181,9 @@ def _layout(R: int, B: int, F: int, contacts: tuple, caps: tuple, G_rows: int) -
         return row0 + rows, cols, np.broadcast_to(value, cols.shape)
 
     # equilibrium; N_k + s_k - t_k <= 0; g_k >= M_y,k / (+-arm); (s_k, g_k, M_z,k / d)
-    # in a cone; G x <= h: the blocks whose values vary, filled row by row
+    # in a cone: the blocks whose values vary, filled row by row
     filled = [dense(at["eq"], 6, R + B + F), dense(at["N"], K, R), dense(at["g+"], K, R),
-              dense(at["g-"], K, R), dense(at["soc"] + 2, K, R, 3), dense(at["G"], G_rows, R)]
+              dense(at["g-"], K, R), dense(at["soc"] + 2, K, R, 3)]
     fixed = [const(at["N"], level, it, -1.0),  # first: -1 / w_k (_constants)
              const(at["N"], level, is_, 1.0),
              const(at["t"], level, it, -1.0),                                 # t_k >= 0
@@ -216,8 +200,7 @@ def _layout(R: int, B: int, F: int, contacts: tuple, caps: tuple, G_rows: int) -
     order = np.lexsort((rows, cols))
     cones = ([clarabel.ZeroConeT(6)] + [clarabel.NonnegativeConeT(K)] * 5
              + [clarabel.NonnegativeConeT(len(normals))] + [clarabel.SecondOrderConeT(3)]
-             * (K + len(fi)) + ([clarabel.NonnegativeConeT(len(caps))] if caps else [])
-             + ([clarabel.NonnegativeConeT(G_rows)] if G_rows else []))
+             * (K + len(fi)) + ([clarabel.NonnegativeConeT(len(caps))] if caps else []))
     diagonal = np.concatenate([np.arange(R + 1), np.full(n - R, R)])
     P = sp.csc_matrix((np.full(R, 2.0 * _EPSILON), np.arange(R), diagonal), shape=(n, n))
     q = np.zeros(n)
@@ -237,9 +220,9 @@ def _constants(lay: _Layout, prog: PushProgram) -> np.ndarray:
     return out
 
 
-def solve_program(prog: PushProgram) -> ProgramSolution | None:
-    """The push rows of the least peak disc compression, by Clarabel; None if the program
-    is infeasible (:class:`NumericalError` if the solver fails otherwise).
+def solve_program(prog: PushProgram) -> np.ndarray | None:
+    """The push rows ``x`` (kN) of the least peak disc compression, by Clarabel; None if
+    the program is infeasible (:class:`NumericalError` if the solver fails otherwise).
 
     Unknowns ``[x, lam, f, t, s, g, p]``: ``t_k >= max(0, w_k (N_k + s_k))`` (``w`` the
     level weights), ``s_k >=
@@ -251,12 +234,12 @@ def solve_program(prog: PushProgram) -> ProgramSolution | None:
     import clarabel
 
     R, B, F = prog.A_push.shape[1], prog.A_base.shape[1], prog.A_free.shape[1]
-    lay = _layout(R, B, F, prog.contacts, tuple(i for i, _ in prog.caps), len(prog.h))
+    lay = _layout(R, B, F, prog.contacts, tuple(i for i, _ in prog.caps))
     flexion = prog.Ma[:, 0]
     values = np.concatenate([
         np.hstack([prog.A_push, prog.A_base, prog.A_free]).ravel(), prog.Na.ravel(),
         (flexion / prog.arm).ravel(), (flexion / -prog.flexor_arm).ravel(),
-        (-prog.Ma[:, 1] / prog.arm).ravel(), prog.G.ravel(), _constants(lay, prog)])
+        (-prog.Ma[:, 1] / prog.arm).ravel(), _constants(lay, prog)])
     A = sp.csc_matrix((values[lay.order], lay.indices, lay.indptr), shape=lay.shape, copy=True)
     A.eliminate_zeros()  # as from the dense matrix: the solver sees the same program
     at = lay.at
@@ -266,23 +249,22 @@ def solve_program(prog: PushProgram) -> ProgramSolution | None:
     b[at["g+"]:at["g-"]] = -prog.M0[:, 0] / prog.arm
     b[at["g-"]:at["normal"]] = -prog.M0[:, 0] / -prog.flexor_arm
     b[at["soc"] + 2:at["friction"]:3] = prog.M0[:, 1] / prog.arm
-    b[at["cap"]:at["G"]] = [c for _, c in prog.caps]
-    b[at["G"]:] = prog.h
+    b[at["cap"]:] = [c for _, c in prog.caps]
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     solver = clarabel.DefaultSolver(lay.P, lay.q, A, b, lay.cones, settings)
     sol = solver.solve()
     status = clarabel.SolverStatus
     if sol.status in (status.Solved, status.AlmostSolved):
-        return ProgramSolution(np.asarray(sol.x)[:R], float(sol.obj_val))
+        return np.asarray(sol.x)[:R]
     if sol.status in (status.PrimalInfeasible, status.AlmostPrimalInfeasible):
         return None
     raise NumericalError(f"the pushes' cone program failed ({sol.status})")
 
 
 def _above(weights: np.ndarray) -> np.ndarray:
-    """``(n, L, K)`` share of each load carried through each disc level: the sum of its
-    ``weights (n, L, 25)`` on the nodes above the level."""
+    """``(L, K)`` share of each load carried through each disc level: the sum of its
+    ``weights (L, 25)`` on the nodes above the level."""
     return np.flip(np.cumsum(np.flip(weights, -1), -1), -1)[..., 1:_LEVELS + 1]
 
 
@@ -297,7 +279,7 @@ def _disc_loads(force: np.ndarray, moment: np.ndarray, axes: np.ndarray) -> tupl
 
 
 def _level_totals(weights, point, force, moment, nodes, axes) -> tuple:
-    """What ``L`` loads (``(n, L, 3)``, carried to the nodes by ``weights (n, L, 25)``)
+    """What ``L`` loads (``(n, L, 3)``, carried to the nodes by ``weights (L, 25)``)
     give every disc level together: compression ``(n, K)`` N and bending moment vector
     ``(n, K, 3)`` N·m (about the level's lower node)."""
     w = nodal_wrenches(_above(weights), point, force, moment, nodes[:, :_LEVELS])
@@ -306,9 +288,9 @@ def _level_totals(weights, point, force, moment, nodes, axes) -> tuple:
 
 def _level_parts(weights, point, directions, nodes, axes) -> tuple:
     """What each of ``L`` unit forces along ``directions (n, L, 3)`` at ``point (n, L,
-    3)``, carried by ``weights (n, L, 25)``, gives every disc level: compression ``(n, K,
+    3)``, carried by ``weights (L, 25)``, gives every disc level: compression ``(n, K,
     L)`` N per N and bending moment vector ``(n, K, L, 3)`` N·m per N."""
-    above = _above(weights)[..., None].swapaxes(1, 2)                 # (n, K, L, 1)
+    above = _above(weights).T[..., None]                               # (K, L, 1)
     lever = point[:, None] - nodes[:, :_LEVELS, None]                  # (n, K, L, 3)
     return _disc_loads(above * directions[:, None],
                        above * np.cross(lever, directions[:, None]), axes)
@@ -393,39 +375,22 @@ def push_forces(sk: Skeleton, p: Pose, applied: Wrenches, pushes: Sequence[Suppo
     f_app, m_app = applied.resultant(np.zeros((n, 3)))
     b = -np.concatenate([f_app, m_app], axis=1)
     Ax = _wrench_columns(U, P)
-    superior = axes[:, VERTEBRAE.index("T1"), 0]
-    on_arm = {side: ARM_MASK[side][seg] for side in SIDES}
-    a = {side: arm_net_force(applied, side, superior) for side in SIDES}  # N, along T1
-    g = {side: np.einsum("rj,nj->nr", U, superior) * on_arm[side] for side in SIDES}
-    pushed = [side for side in SIDES if on_arm[side].any()]
+    N0, B0 = _level_totals(spine_weights(applied.segment), applied.point, applied.force,
+                           applied.moment, nodes, axes)
+    B0 = _sagittal_lateral(B0, axes)
+    Na, Ba = _level_parts(spine_weights(seg), P, np.broadcast_to(U, P.shape), nodes, axes)
+    Ba = _sagittal_lateral(Ba, axes)
     x = np.zeros((n, len(U)))
-    best = np.full(n, np.inf)
-    # The arm-load rule puts an arm's loads on T1-T3 or C3-C7 by the sign of its net
-    # force on the trunk, pushes included: a jump in the objective. Each group choice of
-    # the pushed arms is its own program, the force held on its side; the best is kept.
-    for choice in product((True, False), repeat=len(pushed)):
-        toward = {side: a[side] > 0.0 for side in SIDES} | dict(
-            zip(pushed, (np.full(n, c) for c in choice), strict=True))
-        N0, B0 = _level_totals(spine_weights(applied.segment, toward), applied.point,
-                               applied.force, applied.moment, nodes, axes)
-        B0 = _sagittal_lateral(B0, axes)
-        Na, Ba = _level_parts(spine_weights(seg, toward), P, np.broadcast_to(U, P.shape),
-                              nodes, axes)
-        Ba = _sagittal_lateral(Ba, axes)
-        sign = np.array([-1.0 if c else 1.0 for c in choice])  # toward the head: a + g x > 0
-        for k in range(n):
-            G = sign[:, None] * np.array([g[side][k] for side in pushed]).reshape(-1, len(U))
-            h = -sign * np.array([a[side][k] for side in pushed]) * _KN - _GROUP_MARGIN
-            sol = solve_program(PushProgram(
-                _KN * N0[k], Na[k], _KN * B0[k], Ba[k].transpose(0, 2, 1), Ax[k], Ab[k],
-                free[k], _KN * b[k], structure, G, h, caps, arm, flexor_arm,
-                level_weights))
-            if sol is not None and sol.objective < best[k]:
-                best[k], x[k] = sol.objective, sol.x / _KN
+    balanced = np.zeros(n, bool)
+    for k in range(n):
+        sol = solve_program(PushProgram(
+            _KN * N0[k], Na[k], _KN * B0[k], Ba[k].transpose(0, 2, 1), Ax[k], Ab[k], free[k],
+            _KN * b[k], structure, caps, arm, flexor_arm, level_weights))
+        if sol is not None:
+            x[k], balanced[k] = sol / _KN, True
     start = np.cumsum([0] + [len(r) for r in rows])
     for i, j in zip(start[:-1], start[1:], strict=True):  # a push under 1 mN is none
         x[:, i:j] *= (x[:, i] > 1e-3)[:, None]
     force = np.stack([np.einsum("nr,rj->nj", x[:, a_:b_], U[a_:b_])
                       for a_, b_ in zip(start[:-1], start[1:], strict=True)], axis=1)
-    balanced = np.isfinite(best)
     return PushSolution(force, balanced)

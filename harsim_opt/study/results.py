@@ -63,8 +63,9 @@ FIXED_COLUMNS = ("case_id", "source") + PERSON_COLUMNS + OUTCOME_COLUMNS + LEVEL
 #: Version of the model's results, part of every case id: bump it with any change to the
 #: physics, data or posture prediction that changes results, so that runs recompute rows
 #: reused by case id from earlier runs instead of mixing old and new results.
-#: 5: the physiological model's abdominal wall; 6: the damping after a failed exact QP.
-MODEL_VERSION = "6"
+#: 5: the physiological model's abdominal wall; 6: the damping after a failed exact QP;
+#: 7: every arm load on T1-T3 (the cervical levels' loads change).
+MODEL_VERSION = "7"
 
 _ROM_WARNING = re.compile(r"^(.+?) = \S+ deg is past its limit")
 
