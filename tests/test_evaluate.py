@@ -14,7 +14,7 @@ from harsim_opt.errors import InputError, StructureError
 from harsim_opt.evaluate import COMPONENTS, evaluate
 from harsim_opt.loads.model import PointLoad, Support
 from harsim_opt.loads.transfer import LOWER_BODY
-from harsim_opt.names import JOINTS, LEVELS, SEGMENTS, VERTEBRAE
+from harsim_opt.names import JOINTS, LEVELS, SEGMENTS, SIDES, VERTEBRAE
 
 SK = build_skeleton(Subject("male", 1.68, 70, age_group="40-49"))
 UPPER = [s for i, s in enumerate(SEGMENTS) if not LOWER_BODY[i]]
@@ -220,6 +220,19 @@ def test_meaning_of_the_lateral_and_torsion_signs(side, force, component, sign):
     ev = evaluate(SK, SK.neutral["standing"], [PointLoad(f"hand_{side}", force, f"grip_{side}")])
     value = ev.loads[0, LEVELS.index("L4/L5"), COMPONENTS.index(component)]
     assert sign * value > 10.0  # N·m: clearly of that sign
+
+
+def test_meaning_of_the_flexion_sign():
+    """A weight held in front (arms raised forward) gives a positive ``moment_y`` at the
+    spine: forward bending, as the evaluation page says."""
+    q = SK.neutral["standing"].copy()
+    for side in SIDES:
+        q[DOF_INDEX[f"shoulder_flexion_{side}"]] = np.radians(90)
+    held = [PointLoad(f"hand_{s}", [0, 0, -100.0], f"grip_{s}") for s in SIDES]
+    k = [LEVELS.index(lv) for lv in ("L4/L5", "T8/T9")]
+    without, with_weight = (evaluate(SK, q, loads).loads[0, k, COMPONENTS.index("moment_y_Nm")]
+                            for loads in ((), held))
+    assert np.all(with_weight - without > 100.0)  # N·m: 200 N some 0.6 m in front
 
 
 def test_each_posture_reports_only_its_own_warnings():

@@ -142,6 +142,7 @@ def test_study_report_reads_for_a_designer(result, tmp_path):
     for heading in ("Per person", "Sensitivity", "Failures and warnings"):
         assert f"<h2>{heading}</h2>" in page
     assert "peak IDP (MPa)" in page and "(cm)" in page
+    assert "<th>own best table height (cm)</th>" in page  # a unit on every column
     fails, warns = result.failures(), result.warning_summary()
     if len(fails):  # failures are listed with their reasons
         assert "Evaluations that failed, by reason" in page
@@ -169,3 +170,122 @@ def test_study_report_when_nothing_is_feasible(result):
     assert "No design could be evaluated as feasible" in page
     assert "posture prediction not available" in page
     assert page.count("window.PlotlyConfig") == 1
+
+
+# --------------------------------------------------------------------------- words and numbers
+
+
+def test_table_numbers_have_fixed_decimals_by_unit_and_no_float_noise():
+    from harsim_opt.report.page import fixed
+
+    assert [fixed(x, 2) for x in (-5.065e-15, 1, 0.8261, 2.199, -0.004)] == [
+        "0", "1.00", "0.83", "2.20", "0"]
+    page = build_page("t", [], [pd.DataFrame({
+        "axial force (N)": [-5.065e-15, 512.64], "moment (N·m)": [1.0, 12.345],
+        "IDP (MPa)": [0.8261, 2.0], "height (cm)": [92.04, 100.0],
+        "Pearson correlation": [1.0, 0.8261]})])
+    cells = re.findall(r"<td>([^<]*)</td>", page)
+    assert cells == ["0", "1.0", "0.826", "92.0", "1.000",
+                     "513", "12.3", "2.000", "100.0", "0.826"]
+
+
+def test_evaluation_page_labels_the_joint_table_and_says_what_the_loads_are():
+    from harsim_opt.anthropometry import Subject
+    from harsim_opt.body import build_skeleton
+    from harsim_opt.evaluate import evaluate
+    from harsim_opt.report.evaluation import evaluation_page
+
+    sk = build_skeleton(Subject("male", 1.75, 75))
+    q = sk.neutral["standing"]
+    page = evaluation_page(evaluate(sk, q), sk, q, title="Standing", subject="male P50")
+    assert not re.search(r"<script[^>]+src=|<link[^>]+href=", page)  # offline
+    table = page[page.index("<h2>Every joint</h2>"):]
+    table = table[:table.index("</table>")]
+    headers = re.findall(r"<th>([^<]*)</th>", table)
+    assert headers == ["joint", "axial force, compression + (N)", "sideways shear, y (N)",
+                       "front-back shear, z (N)", "axial torsion, x (N·m)",
+                       "flexion-extension, y (N·m)", "lateral bending, z (N·m)", "IDP (MPa)"]
+    assert not re.search(r"\d[eE][-+]\d", table)
+    assert not re.search(r"<td>-0(\.0*)?</td>", table)
+    note = table[:table.index("<table")]  # the note stands above the table
+    for words in ("net internal loads", "gravity, the loads and the supports",
+                  "Muscle forces are not included", "equivalent trunk muscle",
+                  "flexion-extension", "lateral bending", "axial torsion",
+                  "bends the body above forward (a weight in front)"):
+        assert words in html.unescape(note), words
+
+
+def _validation_result(predicted, table3=True):
+    import numpy as np
+
+    from harsim_opt.validation.run import ValidationResult, metrics
+
+    measured = [0.48, 2.28, 1.10]
+    cases = pd.DataFrame({"case": [1, 2, 3], "activity": ["standing", "crate far",
+                                                          "crate close"],
+                          "pred_harsim_MPa": predicted, "measured_MPa": measured,
+                          "harsim_MPa": [0.46, 2.20, 1.0], "compression_N": [512.6, 2000.4,
+                                                                             1100.0],
+                          "bending_Nm": [-5.065e-15, 107.0, 40.0], "warnings": ""})
+    m = {"harsim": metrics(predicted, measured), "harsim_paper": metrics(cases.harsim_MPa,
+                                                                         measured),
+         "calibrated": {**metrics(predicted, measured),
+                        **{f"loo_{k}": v for k, v in metrics(predicted, measured).items()}}}
+    t3 = None
+    if table3:
+        t3 = pd.DataFrame({"level": ["L4/L5"], "axial_N": [2000.4], "paper_axial_N": [2000.4],
+                           "moment_Nm": [107.04], "paper_moment_Nm": [107.0],
+                           "idp_MPa": [2.3], "paper_idp_MPa": [2.3]})
+        for q in ("axial_N", "moment_Nm", "idp_MPa"):
+            t3[f"diff_{q}"] = t3[q] - t3[f"paper_{q}"] - 5.065e-15
+    cal = {"relation": "harsim", "flexor_arm_m": None, "k": 1.0, "moment_arm_m": 0.0416,
+           "area_m2": 1.725e-3, "fitted_on": "the cases"}
+    thoracic = {"title": "sitting", "peak_thoracic_MPa": 2.5, "level": "T8/T9",
+                "measured_MPa": 2.77, "relative_error": -0.1,
+                "table4": [{"level": "T8/T9", "idp_MPa": 2.5, "paper_idp_MPa": 2.6,
+                            "diff_idp_MPa": -0.1}]}
+    assert np.isfinite(m["harsim"]["mae_MPa"])
+    return ValidationResult(cases, m, cal, t3, thoracic, "harsim")
+
+
+def test_validation_page_labels_columns_in_words_with_units():
+    from harsim_opt.validation.report import validation_page
+
+    page = validation_page(_validation_result([0.5, 1.9, 1.4]))
+    assert not re.search(r"<script[^>]+src=|<link[^>]+href=", page)  # offline
+    tables = "".join(re.findall(r"<table.*?</table>", page, re.S))
+    headers = set(re.findall(r"<th>([^<]*)</th>", tables))
+    assert {"predicted, harsim model (MPa)", "measured, Wilke et al. 2001 (MPa)",
+            "HARSIM's published value (MPa)", "bending moment at L4/L5 (N·m)",
+            "mean absolute error (MPa)", "Spearman rank correlation", "Pearson correlation",
+            "leave-one-out mean absolute error (MPa)", "axial force, this model (N)",
+            "axial force, HARSIM Table 3 (N)", "difference, axial force (N)",
+            "difference, bending moment (N·m)", "IDP, HARSIM Table 4 (MPa)"} <= headers
+    assert "HARSIM (paper)" in re.findall(r"<td>([^<]*)</td>", tables)
+    for raw in ("mae_MPa", "loo_rmse_MPa", "rho", "harsim_paper", "diff_axial_N", "axial_N"):
+        assert raw not in tables, raw
+    assert not re.search(r"\d[eE][-+]\d", tables)
+    assert "<td>0</td>" in tables and not re.search(r"<td>-0(\.0*)?</td>", tables)
+    assert "<td>513</td>" in tables and "<td>107.0</td>" in tables  # N: 0, N·m: 1 decimal
+
+
+@pytest.mark.parametrize("predicted, met, words", [
+    ([0.5, 1.9, 1.45], False, "cases 2 and 3 are more than 0.30 MPa"),
+    ([0.5, 2.2, 1.2], True, "every case is within 0.30 MPa"),
+    ([0.48, 2.28, 1.45], False, "case 3 is more than 0.30 MPa"),
+])
+def test_validation_page_says_up_front_whether_the_acceptance_is_met(predicted, met, words):
+    from harsim_opt.validation.report import validation_page
+
+    result = _validation_result(predicted, table3=False)
+    assert result.acceptance()["met"] == met
+    page = html.unescape(validation_page(result))
+    summary = page[page.index('<div class="summary">'):page.index("</div>")]
+    first = summary[:summary.index("</p>")]
+    verdict = "met" if met else "not met"
+    assert first.startswith(f'<div class="summary"><p>Acceptance target {verdict}:')
+    mae = result.metrics["harsim"]["mae_MPa"]
+    assert f"mean absolute error is {mae:.3f} MPa (target: at most 0.107 MPa" in first
+    assert words in first
+    assert ("compare designs and strategies, not to read absolute pressures" in first) != met
+

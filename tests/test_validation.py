@@ -57,7 +57,7 @@ def test_metrics_and_fit_on_known_data():
     assert fit_calibrated(N, M, lateral, y, area, flexor) == pytest.approx((k, d), rel=1e-6)
 
 
-def test_validate_command_json(capsys, tmp_path):
+def test_validate_command_json(result, capsys, tmp_path):
     page = tmp_path / "validation.html"
     code = main(["validate", "--cases", str(CASES), "--json", "--report", str(page)])
     data = json.loads(capsys.readouterr().out)
@@ -69,6 +69,9 @@ def test_validate_command_json(capsys, tmp_path):
     assert data["cases"][0]["harsim_MPa"] == 0.46 and data["cases"][0]["measured_MPa"] == 0.48
     html = page.read_text(encoding="utf-8")
     assert "Predicted postures" in html
+    assert not re.search(r"<script[^>]+src=|<link[^>]+href=", html)  # offline
+    met = "met" if result.acceptance()["met"] else "not met"
+    assert f'<div class="summary"><p>Acceptance target {met}: with the harsim model' in html
     titles = re.findall(r'"text":"([^"]*): L4\\u002fL5 -?\d+ N', html)  # one per case file
     assert len(titles) == 11 and "Case 10: body lifting by arm support" in titles
 

@@ -20,6 +20,30 @@ _LIMB_CHAINS = (("acromion", "shoulder", "elbow", "wrist", "fingertip"),
                 ("hip", "knee", "ankle", "heel", "toe", "ankle"))
 
 
+#: Column labels of the joint table (:meth:`Evaluation.table`'s data columns).
+JOINT_LABELS = {"joint": "joint", "axial_N": "axial force, compression + (N)",
+                "shear_y_N": "sideways shear, y (N)", "shear_z_N": "front-back shear, z (N)",
+                "torsion_Nm": "axial torsion, x (N·m)",
+                "moment_y_Nm": "flexion-extension, y (N·m)",
+                "moment_z_Nm": "lateral bending, z (N·m)", "idp_MPa": "IDP (MPa)"}
+
+#: What the joint table's numbers are (the conventions of :mod:`harsim_opt.evaluate`; the
+#: signs at the spine are checked in tests/test_evaluate.py).
+LOADS_NOTE = (
+    "Forces and moments are the net internal loads at each joint from gravity, the loads "
+    "and the supports: what the part beyond the joint (at a spinal level, the body above "
+    "it) puts on the part before it. Muscle forces are not included in them; the IDP "
+    "column reflects the disc compression including one equivalent trunk muscle that "
+    "balances the level's bending moment. Each joint has local axes: x along the segment "
+    "beyond the joint (axial force, compression positive; moment about x: axial torsion), "
+    "y that segment's left axis (moment about y: flexion-extension), z perpendicular to "
+    "both, backwards at the spine (moment about z: lateral bending). At a spinal level a "
+    "positive flexion-extension moment bends the body above forward (a weight in front), "
+    "a positive lateral bending moment bends it to the left (a weight on the left), a "
+    "positive torsion twists it to the left (counter-clockwise seen from above). At a limb "
+    "joint the axes are the limb segment's.")
+
+
 def mannequin_figure(skeleton, q, evaluation=None, posture: int = 0):
     """plotly 3D stick figure of a posture (cm, true proportions), with the support
     forces of an evaluation drawn as arrows (1 cm per 10 N)."""
@@ -79,11 +103,6 @@ def evaluation_page(evaluation, skeleton, q, *, title: str, subject: str = "",
                f"({evaluation.pressure_model} model)."]
     summary += [str(w) for w in warnings_of(evaluation.warnings, posture)][:10]
     items = [mannequin_figure(skeleton, q, evaluation, posture), idp, loads,
-             Heading("Every joint"),
-             Table(df.drop(columns=["spinal"]), caption="Forces N, moments N·m, IDP MPa; "
-                   "axial is compression positive; local frames: x along the distal "
-                   "segment, y left, z = x × y."),
-             Paragraph("Moments are those of the part beyond each joint about the joint "
-                       "centre: at a spinal level, the flexion moment of everything above "
-                       "it.", note=True)]
+             Heading("Every joint"), Paragraph(LOADS_NOTE, note=True),
+             Table(df.drop(columns=["spinal"]).rename(columns=JOINT_LABELS))]
     return build_page(title, summary, items)

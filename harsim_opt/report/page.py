@@ -3,11 +3,19 @@
 Generic: the study report and the validation report both build their pages here.
 plotly.js is inlined once, with the first figure (``to_html(full_html=False,
 include_plotlyjs=(i == 0))``), so the page works offline and stays one file.
+
+Numbers in tables: every column with a fixed number of decimals, chosen by the unit in
+its label's trailing parentheses (``'axial force (N)'``: 0, N·m 1, MPa 3, cm 1; see
+:data:`DECIMALS`) or given per column, and a value that rounds to zero shown as 0
+(:func:`fixed`), so that readers see neither ``-5.065e-15`` nor ``1`` beside ``0.8261``.
 """
 
 from __future__ import annotations
 
 import html
+import math
+import numbers
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -47,14 +55,47 @@ class Paragraph:
     note: bool = False
 
 
+#: Decimals shown for a value by its unit (the last parenthesised part of a column label).
+DECIMALS = {"N": 0, "N·m": 1, "MPa": 3, "cm": 1, "mm": 0, "mm²": 0, "kg": 1, "deg": 1,
+            "°": 1, "%": 0, "s": 1}
+#: Decimals of a numeric column whose label names no unit of :data:`DECIMALS`.
+DEFAULT_DECIMALS = 3
+
+_UNIT = re.compile(r"\(([^()]*)\)\s*$")
+
+
+def fixed(x, decimals: int) -> str:
+    """``x`` with ``decimals`` decimals; a value that rounds to zero is ``'0'`` (not
+    ``'-0.00'`` or ``'5e-15'``); None and NaN are ``'–'``."""
+    if x is None or math.isnan(float(x)):
+        return "–"
+    v = round(float(x), decimals)
+    return "0" if v == 0 else f"{v:.{decimals}f}"
+
+
+def decimals_for(label: str) -> int:
+    """Decimals for a column by the unit in its label: ``'IDP (MPa)'`` -> 3."""
+    m = _UNIT.search(str(label))
+    return DECIMALS.get(m.group(1).strip(), DEFAULT_DECIMALS) if m else DEFAULT_DECIMALS
+
+
 @dataclass(frozen=True)
 class Table:
-    """A pandas table with an optional caption and float format (``'{:.3f}'``) per
-    column; columns without one use 4 significant digits."""
+    """A pandas table with an optional caption. Float columns are shown with a fixed
+    number of decimals: ``formats[column]`` (an int, or a format string such as
+    ``'{:.3f}'``), else :func:`decimals_for` its label."""
 
     frame: pd.DataFrame
     caption: str = ""
     formats: dict = field(default_factory=dict)
+
+
+def _cell(v, fmt) -> str:
+    if not isinstance(v, (list, tuple)) and pd.isna(v):
+        return "–"
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):
+        return str(v)
+    return fmt.format(v) if isinstance(fmt, str) else fixed(v, fmt)
 
 
 def _table_html(t: Table) -> str:
@@ -62,10 +103,8 @@ def _table_html(t: Table) -> str:
     for col in df.columns:
         fmt = t.formats.get(col)
         if fmt is not None or pd.api.types.is_float_dtype(df[col]):
-            f = fmt or "{:.4g}"
-            df[col] = [("–" if v is None or (isinstance(v, float) and v != v) else
-                        f.format(v) if isinstance(v, (int, float)) else str(v))
-                       for v in df[col]]
+            fmt = decimals_for(col) if fmt is None else fmt
+            df[col] = [_cell(v, fmt) for v in df[col]]
     body = df.to_html(index=False, classes="tbl", border=0, na_rep="–", escape=True)
     cap = f'<p class="caption">{html.escape(t.caption)}</p>' if t.caption else ""
     return cap + body

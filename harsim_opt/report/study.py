@@ -39,16 +39,21 @@ def display(v, x) -> str:
     return f"{float(x):.4g}{' ' + v.unit if v.unit else ''}"
 
 
+def _name(v) -> str:
+    """A variable's name in words: its label, else its name with spaces."""
+    return v.label or v.name.replace("_", " ")
+
+
 def _axis(v) -> tuple[str, float]:
     """Axis title and scale factor for a variable (m shown as cm)."""
-    name = v.label or v.name.replace("_", " ")
+    name = _name(v)
     if v.unit == "m":
         return f"{name} (cm)", 100.0
     return (f"{name} ({v.unit})" if v.unit else name), 1.0
 
 
 def _design_text(study, design: Mapping) -> str:
-    return ", ".join(f"{(v.label or v.name.replace('_', ' '))} {display(v, design[v.name])}"
+    return ", ".join(f"{_name(v)} {display(v, design[v.name])}"
                      for v in study.variables)
 
 
@@ -235,11 +240,14 @@ def person_table(result) -> pd.DataFrame:
                "mass (kg)": e["mass_kg"],
                "elbow height (cm)": (e["elbow_height_m"] or np.nan) * 100}
         for v in s.variables:
-            rec[f"own best {v.label or v.name.replace('_', ' ')}"] = display(
-                v, (e["best"] or {}).get(v.name))
+            title, k = _axis(v)
+            x = (e["best"] or {}).get(v.name)
+            if x is not None and v.kind != "categorical":  # integers as whole numbers
+                x = float(x) * k if v.kind == "continuous" else str(int(x))
+            rec[f"own best {title}"] = x
         rec["own best peak IDP (MPa)"] = e["objective_MPa"]
         rec["at own best: level"] = e["peak_level"] or "–"
-        rec["at common design (MPa)"] = e["at_common_MPa"]
+        rec["peak IDP at the common design (MPa)"] = e["at_common_MPa"]
         for v in surf:
             if e["elbow_height_m"] is not None:
                 for b in guidance.bands(v.work):
@@ -259,7 +267,7 @@ def sensitivity_table(result) -> pd.DataFrame:
         slope, per = r["slope_MPa_per_unit"], v.unit or "unit"
         if v.unit == "m" and pd.notna(slope):
             slope, per = slope / 100.0, "cm"
-        rows.append({"variable": v.title, "how": r["method"], "points": r["n"],
+        rows.append({"variable": _name(v), "how": r["method"], "points": r["n"],
                      "objective range (MPa)": r["range_MPa"],
                      "slope at the best": ("–" if pd.isna(slope)
                                            else f"{slope:+.3g} MPa per {per}"),
@@ -287,10 +295,7 @@ def study_page(result) -> str:
                   _levels_figure(result)]
     items += [Heading("Per person"), Table(person_table(result), "Own best design of each "
               "person (what an adjustable workstation should reach) and their peak IDP at "
-              "the best common design.", {"stature (cm)": "{:.1f}", "mass (kg)": "{:.1f}",
-                                          "elbow height (cm)": "{:.1f}",
-                                          "own best peak IDP (MPa)": "{:.3f}",
-                                          "at common design (MPa)": "{:.3f}"})]
+              "the best common design.")]
     if result.ranking is not None and not result.ranking.empty:
         r = result.ranking.copy()
         labels = [p.label for p in s.population]
@@ -298,6 +303,7 @@ def study_page(result) -> str:
         r = r[show].rename(columns={"objective_MPa": f"population {s.objective.aggregate} "
                                                      "(MPa)",
                                     **{lbl: f"{lbl} (MPa)" for lbl in labels}})
+        r["feasible"] = r["feasible"].map({True: "yes", False: "no"})
         items += [Heading("Ranking"), Table(r, "Alternatives ranked by the population "
                                                "objective, with each person's peak IDP.")]
     if not result.sensitivity.empty:

@@ -62,6 +62,63 @@ def _calibration_text(c: dict) -> str:
             f"(k and d fitted on {c['fitted_on']}; see the leave-one-out row)")
 
 
+#: Labels of the error measures (:func:`harsim_opt.validation.run.metrics` keys).
+_METRIC_LABELS = {"mae_MPa": "mean absolute error (MPa)",
+                  "rmse_MPa": "root mean square error (MPa)", "r": "Pearson correlation",
+                  "rho": "Spearman rank correlation"}
+METRIC_LABELS = {"model": "model", **_METRIC_LABELS,
+                 **{f"loo_{k}": f"leave-one-out {v}" for k, v in _METRIC_LABELS.items()}}
+#: Plain names of the rows of the error table that are not pressure models.
+MODEL_LABELS = {"harsim_paper": "HARSIM (paper)"}
+#: The quantities of the level-by-level comparisons (:mod:`.compare`): name and unit.
+_COMPARED = {"axial": ("axial force", "N"), "shear": ("shear", "N"),
+             "moment": ("bending moment", "N·m"), "idp": ("IDP", "MPa")}
+
+
+def comparison_labels(columns, paper: str) -> dict:
+    """Display labels of a comparison table's columns (``axial_N``, ``paper_axial_N``,
+    ``diff_axial_N``, ...): ``'axial force, this model (N)'``, ``'axial force, <paper>
+    (N)'``, ``'difference, axial force (N)'``."""
+    out = {}
+    for col in columns:
+        kind, _, rest = col.partition("_")
+        if kind not in ("paper", "diff"):
+            kind, rest = "ours", col
+        q = rest.split("_")[0]
+        if q not in _COMPARED:
+            continue
+        name, unit = _COMPARED[q]
+        out[col] = {"ours": f"{name}, this model", "paper": f"{name}, {paper}",
+                    "diff": f"difference, {name}"}[kind] + f" ({unit})"
+    return out
+
+
+def _cases_text(cases) -> str:
+    words = ", ".join(map(str, cases[:-1])) + f" and {cases[-1]}" if len(cases) > 1 \
+        else str(cases[0])
+    return f"case{'s' if len(cases) > 1 else ''} {words}"
+
+
+def acceptance_text(result) -> str:
+    """One paragraph: is the acceptance target met, and what follows for the reader."""
+    from .run import ACCEPT_CASE_MPA, ACCEPT_MAE_MPA
+
+    a = result.acceptance()
+    mae = (f"the mean absolute error is {a['mae_MPa']:.3f} MPa (target: at most "
+           f"{ACCEPT_MAE_MPA:.3f} MPa, HARSIM's own)")
+    cases = (f"every case is within {ACCEPT_CASE_MPA:.2f} MPa of its measured value"
+             if not a["off"] else
+             f"{_cases_text(a['off'])} {'are' if len(a['off']) > 1 else 'is'} more than "
+             f"{ACCEPT_CASE_MPA:.2f} MPa from the measured value (target: every case "
+             "within it)")
+    head = f"Acceptance target {'met' if a['met'] else 'not met'}: with the " \
+           f"{result.main_model} model {mae}, and {cases}."
+    if a["met"]:
+        return head
+    return head + (" Until it is met, use the tool to compare designs and strategies, not "
+                   "to read absolute pressures.")
+
+
 def validation_page(result) -> str:
     """The comparison as an interactive page: predicted against measured L4/L5 pressure
     for every model, case 2 level by level against Table 3, the thoracic case."""
@@ -82,16 +139,19 @@ def validation_page(result) -> str:
     scatter.update_layout(title="L4/L5 intradiscal pressure: predicted against in vivo",
                           xaxis_title="measured, Wilke et al. 2001 (MPa)",
                           yaxis_title="predicted (MPa)")
+    shown = cases[["case", "activity", f"pred_{m}_MPa", "measured_MPa", "harsim_MPa",
+                   "compression_N", "bending_Nm"]].rename(columns={
+        f"pred_{m}_MPa": f"predicted, {m} model (MPa)",
+        "measured_MPa": "measured, Wilke et al. 2001 (MPa)",
+        "harsim_MPa": "HARSIM's published value (MPa)",
+        "compression_N": "compression at L4/L5 (N)",
+        "bending_Nm": "bending moment at L4/L5 (N·m)"})
+    errors = pd.DataFrame(result.metrics).T.rename(index=MODEL_LABELS).reset_index(
+        names="model").rename(columns=METRIC_LABELS)
     items = [Heading("Ten activities at L4/L5"), scatter,
-             Table(cases[["case", "activity", f"pred_{m}_MPa", "measured_MPa", "harsim_MPa",
-                          "compression_N", "bending_Nm"]].rename(columns={
-                 f"pred_{m}_MPa": f"predicted ({m}) MPa", "measured_MPa": "measured MPa",
-                 "harsim_MPa": "HARSIM MPa", "compression_N": "compression N",
-                 "bending_Nm": "bending moment N·m"}),
-                   caption="Predicted, measured and HARSIM's values; compression and bending "
-                           "moment at L4/L5 from the evaluator."),
-             Table(pd.DataFrame(result.metrics).T.reset_index(
-                 names="model"), caption="Errors against the measured values (MPa)."),
+             Table(shown, caption="Predicted, measured and HARSIM's values; compression and "
+                                  "bending moment at L4/L5 from the evaluator."),
+             Table(errors, caption="Errors against the measured values."),
              Paragraph(_calibration_text(result.calibration), note=True)]
     if result.table3 is not None:
         t = result.table3
@@ -99,15 +159,17 @@ def validation_page(result) -> str:
         for col, name in (("idp_MPa", "this model"), ("paper_idp_MPa", "HARSIM Table 3")):
             fig.add_trace(go.Scatter(x=t.level, y=t[col], mode="lines+markers", name=name))
         fig.update_layout(title="Case 2: IDP at every level", yaxis_title="IDP (MPa)")
-        items += [Heading("Case 2 against the paper's Table 3"), fig, Table(t)]
+        items += [Heading("Case 2 against the paper's Table 3"), fig,
+                  Table(t.rename(columns=comparison_labels(t.columns, "HARSIM Table 3")))]
     if result.thoracic is not None:
         th = result.thoracic
+        t4 = pd.DataFrame(th["table4"])
         items += [Heading("Thoracic case"), Paragraph(
             f"Peak thoracic IDP {th['peak_thoracic_MPa']:.2f} MPa at {th['level']}, measured "
             f"{th['measured_MPa']:.2f} MPa (Polga et al. 2004): "
             f"{100 * th['relative_error']:+.0f} %."),
-                  Table(pd.DataFrame(th["table4"]),
-                        caption="Against HARSIM's Table 4 (MPa).")]
+                  Table(t4.rename(columns=comparison_labels(t4.columns, "HARSIM Table 4")),
+                        caption="Against HARSIM's Table 4.")]
     if result.views:
         items.append(Heading("Predicted postures"))
         items.append(Paragraph("Each case's posture as the model predicts it from the task "
@@ -121,9 +183,11 @@ def validation_page(result) -> str:
                                                 f"{ev.idp[0, k] / 1e6:.2f} MPa")
             items.append(fig)
     v = result.metrics[m]
-    summary = [f"Ten in-vivo activities at L4/L5, {m} model: MAE {v['mae_MPa']:.3f} MPa, "
-               f"RMSE {v['rmse_MPa']:.3f} MPa, r {v['r']:.3f}, rank correlation {v['rho']:.3f}. "
-               f"HARSIM's own: MAE "
+    summary = [acceptance_text(result),
+               f"Ten in-vivo activities at L4/L5, {m} model: mean absolute error "
+               f"{v['mae_MPa']:.3f} MPa, root mean square error {v['rmse_MPa']:.3f} MPa, "
+               f"Pearson correlation {v['r']:.3f}, rank correlation {v['rho']:.3f}. "
+               "HARSIM's own: mean absolute error "
                f"{result.metrics['harsim_paper']['mae_MPa']:.3f} MPa."]
     refs = ["Wilke H, Neef P, Hinz B, Seidel H, Claes L (2001) Intradiscal pressure together "
             "with anthropometric data - a data set for the validation of models. Clin Biomech "

@@ -43,6 +43,10 @@ from .paper import POLGA_THORACIC_MPA, table2
 DEFAULT_FOLDER = Path("studies") / "validation"
 LEVEL = "L4/L5"
 THORACIC_LEVELS = tuple(lv for lv in LEVELS if lv.split("/")[0].startswith("T"))
+#: The acceptance target (issue 5): a mean absolute error at most HARSIM's own, MPa, and
+#: every case within this much of its measured value, MPa.
+ACCEPT_MAE_MPA = 0.107
+ACCEPT_CASE_MPA = 0.30
 
 
 @dataclass(frozen=True)
@@ -89,6 +93,16 @@ class ValidationResult:
     @property
     def models(self) -> list[str]:
         return list(self.metrics)
+
+    def acceptance(self, model: str | None = None) -> dict:
+        """Whether ``model`` (default the main one) meets the acceptance target:
+        ``met``, ``mae_MPa`` and ``off`` (the cases further than :data:`ACCEPT_CASE_MPA`
+        from their measured value)."""
+        m = model or self.main_model
+        errors = (self.cases[f"pred_{m}_MPa"] - self.cases["measured_MPa"]).abs()
+        off = [int(c) for c in self.cases["case"][errors > ACCEPT_CASE_MPA]]
+        mae = float(self.metrics[m]["mae_MPa"])
+        return {"met": mae <= ACCEPT_MAE_MPA and not off, "mae_MPa": mae, "off": off}
 
 
 def metrics(predicted, measured) -> dict:
