@@ -80,6 +80,12 @@ class PostureWarning:
         return f"posture {self.posture}: {self.message}"
 
 
+def distances_text(distances) -> str:
+    """Target distances (m, by target label) in words for a warning:
+    ``'grip_l 1.0 cm, grip_r 0.5 cm'``, or ``'none'``."""
+    return ", ".join(f"{k} {100 * float(v):.1f} cm" for k, v in distances.items()) or "none"
+
+
 def warnings_of(warnings, posture: int) -> list:
     """The warnings that concern ``posture``: those of that posture and those of none."""
     return [w for w in warnings if getattr(w, "posture", None) in (None, posture)]

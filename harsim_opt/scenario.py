@@ -57,7 +57,7 @@ from .anthropometry import Subject
 from .body import Skeleton, build_skeleton, ground, set_arm_elevation, set_joints, set_spine_zones
 from .body.skeleton import DOF_INDEX, LEVELS
 from .constants import GRAVITY
-from .errors import InputError, PostureWarning
+from .errors import InputError, PostureWarning, distances_text
 from .loads.model import PointLoad, Support
 from .names import SEGMENTS
 from .pressure import MODELS
@@ -376,10 +376,10 @@ def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
                 "target_distance": {k: float(v) for k, v in pred.target_distance.items()},
                 "balance_margin": float(pred.balance_margin), "active": list(pred.active)}
         if not pred.feasible:
-            far = {k: round(v, 3) for k, v in pred.target_distance.items() if v > 1e-3}
+            far = {k: v for k, v in pred.target_distance.items() if v > 1e-3}
             notes.append(PostureWarning(
                 f"the task is not fully feasible ({pred.status}; remaining target distance "
-                f"m: {far or 'none'}; balance margin {pred.balance_margin:.3f} m; active: "
+                f"{distances_text(far)}; balance margin {pred.balance_margin:.3f} m; active: "
                 f"{', '.join(pred.active)})"))
         elif not pred.converged:
             notes.append(PostureWarning(

@@ -289,3 +289,52 @@ def test_validation_page_says_up_front_whether_the_acceptance_is_met(predicted, 
     assert words in first
     assert ("compare designs and strategies, not to read absolute pressures" in first) != met
 
+
+# --------------------------------------------------------------------------- study summary
+
+
+def _synthetic(curves, warnings=None):
+    """A study result from made-up evaluations: ``curves[person] = {table height m:
+    objective MPa}`` (every person at the same heights), optional ``warnings[person]``."""
+    from harsim_opt.study import derive
+    from harsim_opt.study.results import case_id, to_frame
+
+    study = parse_study(STUDY, "report_test.toml")
+    people = {p.label: p for p in study.population}
+    rows = []
+    for label, points in curves.items():
+        for x, f in points.items():
+            d = {"table_height": x}
+            rows.append({"case_id": case_id(study.eval_hash, people[label].key, d, study.names),
+                         "source": "sweep", **d, "person": label, "objective_MPa": f,
+                         "peak_idp_MPa": f, "peak_level": "L4/L5", "feasible": True,
+                         "failed": False, "reason": "", "violations": "",
+                         "sex": people[label].sex,
+                         "elbow_height_m": people[label].stature_m * 0.63,
+                         "warnings": (warnings or {}).get(label, "")})
+    return derive(study, to_frame(rows, study))
+
+
+def test_warnings_table_splits_warnings_only_outside_parentheses_and_shows_cm():
+    task = ("posture 0: the task is not fully feasible (converged; remaining target distance "
+            "{}; balance margin 0.073 m; active: scapular_upward_rotation_l lower, "
+            "knee_flexion_l lower)")
+    old = task.format("m: {'grip_l': 0.01, 'grip_r': 0.012}")  # as older tables hold it
+    new = task.format("grip_l 1.0 cm, grip_r 1.2 cm")          # as the scenario writes it
+    rom = "posture 0: elbow_flexion_l flexion = 150.0 deg is past its limit 145.0 deg"
+    r = _synthetic({"female P5": {0.7: 0.5, 0.8: 0.6}, "male P95": {0.7: 0.7, 0.8: 0.6}},
+                   {"female P5": f"{old}; {rom}", "male P95": new})
+    w = r.warning_summary().set_index("warning")["evaluations"]
+    shown = new.split(": ", 1)[1]
+    assert w.to_dict() == {shown: 4, "elbow_flexion_l flexion past its range-of-motion limit": 2}
+    assert "{" not in shown and "grip_l 1.0 cm, grip_r 1.2 cm" in shown
+    page = study_page(r)
+    assert html.escape(shown) in page and "(converged<" not in page
+
+
+def test_task_warning_gives_target_distances_in_cm():
+    from harsim_opt.errors import distances_text
+
+    assert distances_text({"grip_l": 0.0123, "grip_r": 0.004}) == "grip_l 1.2 cm, grip_r 0.4 cm"
+    assert distances_text({}) == "none"
+

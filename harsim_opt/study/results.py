@@ -21,7 +21,8 @@ elbow_height_m``
     Failed: the evaluation raised an error (``reason``); infeasible: a constraint is
     violated (``violations``).
 ``warnings, n_warnings``
-    Range-of-motion and load warnings of the evaluation, ``'; '``-separated.
+    Range-of-motion and load warnings of the evaluation, ``'; '``-separated (a warning's
+    details in parentheses may hold ``'; '`` too: :func:`split_warnings`).
 ``constraint_<k>_<kind>_<unit>``
     The measured quantity of constraint k (N·m, N, MPa, or a count).
 ``idp_<level>_MPa``
@@ -38,6 +39,7 @@ keeps flushed chunks of an unfinished run beside them.
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import json
 import re
@@ -50,6 +52,7 @@ import numpy as np
 import pandas as pd
 
 from ..constants import NEAR_BEST
+from ..errors import distances_text
 from ..names import LEVELS
 from ..report.io import atomic_target
 
@@ -67,6 +70,8 @@ FIXED_COLUMNS = ("case_id", "source") + PERSON_COLUMNS + OUTCOME_COLUMNS + LEVEL
 MODEL_VERSION = "6"
 
 _ROM_WARNING = re.compile(r"^(.+?) = \S+ deg is past its limit")
+#: Target distances as the tables of older runs hold them (a Python dict, m).
+_OLD_DISTANCES = re.compile(r"remaining target distance m: (\{[^{}]*\}|none)")
 
 #: Unit suffix of each constraint kind's measured quantity.
 CONSTRAINT_UNITS = {"max_joint_moment": "Nm", "max_joint_force": "N", "max_compression": "N",
@@ -77,6 +82,32 @@ CONSTRAINT_UNITS = {"max_joint_moment": "Nm", "max_joint_force": "N", "max_compr
 def constraint_column(k: int, kind: str) -> str:
     """Column name of constraint ``k``'s measured quantity."""
     return f"constraint_{k}_{kind}_{CONSTRAINT_UNITS[kind]}"
+
+
+def split_warnings(text: str) -> list[str]:
+    """The warnings of a row's ``warnings`` text: split at each ``'; '`` outside
+    parentheses (inside them, it separates one warning's details)."""
+    out, depth, start = [], 0, 0
+    for i, ch in enumerate(text):
+        if ch == "(":
+            depth += 1
+        elif ch == ")":
+            depth = max(depth - 1, 0)
+        elif depth == 0 and text.startswith("; ", i):
+            out.append(text[start:i])
+            start = i + 2
+    out.append(text[start:])
+    return [w.strip() for w in out if w.strip()]
+
+
+def readable_warning(text: str) -> str:
+    """A warning as the report shows it: target distances stored as a dict of m by older
+    runs (kept and reused by case id) in the words of newer ones (``grip_l 1.0 cm``)."""
+    def words(m):
+        found = m.group(1)
+        return "remaining target distance " + (
+            "none" if found == "none" else distances_text(ast.literal_eval(found)))
+    return _OLD_DISTANCES.sub(words, text)
 
 
 def canonical(value):
@@ -393,7 +424,8 @@ class StudyResult:
         items: dict[str, int] = {}
         for text in self.table["warnings"]:
             kinds = set()
-            for w in filter(None, (s.strip() for s in text.split("; "))):
+            for w in split_warnings(text):
+                w = readable_warning(w)
                 w = w.split(": ", 1)[1] if w.startswith("posture ") and ": " in w else w
                 m = _ROM_WARNING.match(w)
                 if w.startswith("... and "):
