@@ -315,6 +315,12 @@ def _synthetic(curves, warnings=None):
     return derive(study, to_frame(rows, study))
 
 
+def _summary(result) -> str:
+    from harsim_opt.report.study import summary
+
+    return "\n".join(summary(result))
+
+
 def test_warnings_table_splits_warnings_only_outside_parentheses_and_shows_cm():
     task = ("posture 0: the task is not fully feasible (converged; remaining target distance "
             "{}; balance margin 0.073 m; active: scapular_upward_rotation_l lower, "
@@ -338,3 +344,52 @@ def test_task_warning_gives_target_distances_in_cm():
     assert distances_text({"grip_l": 0.0123, "grip_r": 0.004}) == "grip_l 1.2 cm, grip_r 0.4 cm"
     assert distances_text({}) == "none"
 
+
+def test_summary_explains_common_against_own_best_and_gives_its_near_best_interval():
+    heights = [0.70, 0.75, 0.80, 0.85, 0.90]
+    r = _synthetic({"female P5": dict(zip(heights, [0.50, 0.52, 0.56, 0.60, 0.64])),
+                    "male P95": dict(zip(heights, [0.80, 0.66, 0.600, 0.605, 0.62]))})
+    text = _summary(r)
+    assert r.best["table_height"] == 0.80
+    assert ("Best single design for everyone: table height 80.0 cm, within 2 % of it from "
+            "80.0 cm to 85.0 cm (evaluated points).") in text
+    assert "An adjustable table height should reach 70.0 cm to 80.0 cm" in text
+    assert ("Why these differ: the best single design keeps the highest peak IDP of anyone "
+            "as low as one fixed design can") in text
+
+
+def test_summary_says_when_a_best_lies_at_the_edge_of_the_range_searched():
+    # STUDY searches 0.6 to 1.3 m: female P5 is best at its lower end, the common design
+    # at 1.297 m (within 0.5 % of the 0.7 m span from the upper end)
+    heights = [0.6, 0.9, 1.2, 1.297]
+    r = _synthetic({"female P5": dict(zip(heights, [0.50, 0.55, 0.60, 0.61])),
+                    "male P95": dict(zip(heights, [0.90, 0.80, 0.70, 0.65]))})
+    text = _summary(r)
+    assert ("Female P5's own best table height (60.0 cm) is at the lower end of the range "
+            "searched; the best may lie below 60.0 cm: widen the range.") in text
+    assert ("The best single design's table height (129.7 cm) is at the upper end of the "
+            "range searched; the best may lie above 130.0 cm: widen the range.") in text
+    assert "Male P95's own best table height (129.7 cm) is at the upper end" in text
+    inside = _synthetic({"female P5": dict(zip(heights[:3], [0.55, 0.50, 0.60])),
+                         "male P95": dict(zip(heights[:3], [0.90, 0.60, 0.70]))})
+    assert "range searched" not in _summary(inside)
+
+
+def test_summary_warns_of_a_sharp_rise_next_to_a_best():
+    # male P95's best (and the common one) at 1.00 m; 0.5 cm below, the objective is 50 %
+    # higher (a posture switch); 2 cm above it is higher still, but beyond 1 cm
+    heights = [0.90, 0.995, 1.00, 1.005, 1.02]
+    r = _synthetic({"female P5": dict(zip(heights, [0.40, 0.45, 0.45, 0.45, 0.46])),
+                    "male P95": dict(zip(heights, [0.95, 0.90, 0.60, 0.65, 1.00]))})
+    text = _summary(r)
+    assert r.best["table_height"] == 1.0
+    rise = ("The pressure rises sharply just below {} table height (0.60 MPa at 100.0 cm, "
+            "0.90 MPa 0.5 cm below): the predicted posture changes there; a design slightly "
+            "off this value may be much worse.")
+    assert rise.format("the best single design's") in text
+    assert rise.format("male P95's own best") in text
+    assert "just above" not in text  # 1.005 is only 8 % higher; 1.02 is beyond 1 cm
+    assert "just below female P5" not in text
+    smooth = _synthetic({"female P5": dict(zip(heights, [0.40, 0.45, 0.45, 0.45, 0.46])),
+                         "male P95": dict(zip(heights, [0.95, 0.70, 0.60, 0.65, 1.00]))})
+    assert "rises sharply" not in _summary(smooth)

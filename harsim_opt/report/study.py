@@ -1,10 +1,12 @@
 """The report of a study run: one offline HTML page a designer can read.
 
-Top: a summary in words (the best common design, each person's own best, the published
-work-surface guidance band beside every recommended work-surface height). Then the
-objective against each variable per person, the per-level IDP at the best design, the
-per-person table, the ranking of alternatives, the sensitivity, failures and warnings.
-Lengths are shown in cm, pressures in MPa, angles in degrees, each labelled.
+Top: a summary in words (the best common design, each person's own best, why they differ,
+the published work-surface guidance band beside every recommended work-surface height, and
+a warning where a best lies at the edge of the range searched or just beside a sharp rise
+of the objective among the evaluated points). Then the objective against each variable
+per person, the per-level IDP at the best design, the per-person table, the ranking of
+alternatives, the sensitivity, failures and warnings. Lengths are shown in cm, pressures
+in MPa, angles in degrees, each labelled.
 """
 
 from __future__ import annotations
@@ -69,6 +71,52 @@ def _band_text(v, height: float, elbow: float) -> str:
     return where + ("; inside " + ", ".join(inside) if inside else "; outside every band")
 
 
+def _near_text(v, interval) -> str:
+    """``', within 2 % of it from 66.7 cm to 68.8 cm (evaluated points)'`` for a
+    :func:`~harsim_opt.study.results.near_best` interval ('' for none or a point)."""
+    if interval is None or not interval[0] < interval[1]:
+        return ""
+    return (f", within {100 * NEAR_BEST:.0f} % of it from {display(v, interval[0])} to "
+            f"{display(v, interval[1])} (evaluated points)")
+
+
+def _caveats(study, whose: str, design, value: float, rows) -> list[str]:
+    """Sentences on a best design (``whose``: "the best single design's", "female P5's
+    own best") at the edge of the range searched or next to a sharp rise in ``rows``."""
+    from ..study.results import at_edges, cliffs  # not at import: results imports report
+
+    out = []
+    for v, end in at_edges(design, study):
+        what = _name(v)
+        beyond = "below" if end == "lower" else "above"
+        bound = v.lower if end == "lower" else v.upper
+        text = (f"{whose} {what} ({display(v, design[v.name])}) is at the {end} end of the "
+                f"range searched; the best may lie {beyond} {display(v, bound)}: widen the "
+                "range.")
+        out.append(text[0].upper() + text[1:])
+    for c in cliffs(rows, design, value, study):
+        v = study.variable(c["variable"])
+        step = abs(c["at"] - float(design[v.name]))  # in words: it may be below display
+        step = f"{100 * step:.2g} cm" if v.unit == "m" else f"{step:.2g} {v.unit}".strip()
+        out.append(f"The pressure rises sharply just {c['side']} {whose} {_name(v)} "
+                   f"({value:.2f} MPa at {display(v, design[v.name])}, "
+                   f"{c['objective_MPa']:.2f} MPa {step} {c['side']}): the predicted posture "
+                   "changes there; a design slightly off this value may be much worse.")
+    return out
+
+
+def _common_against_own(objective) -> str:
+    """Why the best single design differs from the people's own bests."""
+    what = {"worst": "the highest peak IDP of anyone",
+            "mean": "the population's mean peak IDP"}.get(
+        objective.aggregate, f"the {objective.percentile or 0:g}th percentile of the "
+                             "people's peak IDP")
+    return (f"Why these differ: the best single design keeps {what} as low as one fixed "
+            "design can; each person's own best gives that person a peak IDP no higher than "
+            "the single design does (usually lower), so the single design need not lie "
+            "among the own bests.")
+
+
 def summary(result) -> list[str]:
     """The paragraphs in words at the top of the report."""
     s = result.study
@@ -92,23 +140,36 @@ def summary(result) -> list[str]:
         out.append("No design could be evaluated as feasible for the whole population." + why)
     else:
         b = result.best
-        out.append(f"Best single design for everyone: {_design_text(s, b)}. There the "
-                   f"{'highest' if s.objective.aggregate == 'worst' else 'population'} peak "
-                   f"IDP is {b['objective_MPa']:.2f} MPa (worst person: {b['worst_person']}).")
+        near = ""
+        if len(s.variables) == 1 and s.variables[0].kind == "continuous":
+            from ..study.results import near_best  # not at import: results imports report
+            near = _near_text(s.variables[0], near_best(result.designs, s.names[0]))
+        out.append(" ".join([
+            f"Best single design for everyone: {_design_text(s, b)}{near}. There the "
+            f"{'highest' if s.objective.aggregate == 'worst' else 'population'} peak IDP is "
+            f"{b['objective_MPa']:.2f} MPa (worst person: {b['worst_person']}).",
+            *_caveats(s, "the best single design's", b, b["objective_MPa"], result.designs)]))
     own = [e for e in result.per_person if e["best"]]
     if own:
         parts = [f"{e['label']} {_design_text(s, e['best'])} ({e['objective_MPa']:.2f} MPa)"
                  for e in own]
         out.append("Best design for each person: " + "; ".join(parts) + ".")
+        caveats = [c for e in own for c in _caveats(
+            s, f"{e['label']}'s own best", e["best"], e["objective_MPa"],
+            result.table[result.table["person"] == e["label"]])]
+        if caveats:
+            out.append(" ".join(caveats))
         for v in s.variables:
             if v.kind == "continuous" and len(own) > 1:
                 xs = [e["best"][v.name] for e in own]
-                what = v.label or v.name.replace("_", " ")
+                what = _name(v)
                 if display(v, min(xs)) == display(v, max(xs)):
                     out.append(f"Every person's own best {what} is {display(v, min(xs))}.")
                 else:
                     out.append(f"An adjustable {what} should reach {display(v, min(xs))} to "
                                f"{display(v, max(xs))} to give every person their own best.")
+        if result.best is not None and len(own) > 1:
+            out.append(_common_against_own(s.objective))
     for v in _surface_vars(s):
         bands = "; ".join(b.describe() for b in guidance.bands(v.work))
         out.append(f"Published guidance for a standing work surface ({bands}; see the "
@@ -121,10 +182,7 @@ def summary(result) -> list[str]:
             text = (f"{e['label']}: standing elbow height {elbow * 100:.0f} cm, guidance "
                     f"{ranges}; own best {display(v, e['best'][v.name])} "
                     f"({_band_text(v, e['best'][v.name], elbow)})")
-            if e["near_best"] is not None and e["near_best"][0] < e["near_best"][1]:
-                lo, hi = e["near_best"]
-                text += (f", within {100 * NEAR_BEST:.0f} % of it from {display(v, lo)} to "
-                         f"{display(v, hi)} (evaluated points)")
+            text += _near_text(v, e["near_best"])
             if result.best:
                 text += (f"; common design {display(v, result.best[v.name])} "
                          f"({_band_text(v, result.best[v.name], elbow)})")

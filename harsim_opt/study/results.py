@@ -260,6 +260,61 @@ def near_best(rows: pd.DataFrame, name: str, tolerance: float = NEAR_BEST
     return float(ok[name].iloc[lo]), float(ok[name].iloc[hi])
 
 
+#: A best design within this fraction of a variable's span from one of its bounds lies
+#: at the edge of the range searched (the best may lie beyond it).
+EDGE_FRACTION = 0.005
+#: A sharp rise next to a best design: an evaluated point within 1 cm of it along one
+#: variable (lengths, m), or within this fraction of the span (other units), whose
+#: objective exceeds the best's by more than CLIFF_RISE.
+CLIFF_REACH_M = 0.01
+CLIFF_REACH_FRACTION = 0.01
+CLIFF_RISE = 0.20
+
+
+def at_edges(design: Mapping, study) -> list[tuple[object, str]]:
+    """The variables at whose bound ``design`` lies (within :data:`EDGE_FRACTION` of
+    the span): ``(variable, 'lower' | 'upper')``."""
+    out = []
+    for v in study.variables:
+        if v.kind == "categorical" or v.span <= 0:
+            continue
+        x, tol = float(design[v.name]), EDGE_FRACTION * v.span
+        if x <= v.lower + tol:
+            out.append((v, "lower"))
+        elif x >= v.upper - tol:
+            out.append((v, "upper"))
+    return out
+
+
+def cliffs(rows: pd.DataFrame, design: Mapping, value: float, study) -> list[dict]:
+    """Sharp rises next to a best ``design`` (objective ``value``, MPa) among the
+    evaluated ``rows`` (a person's rows, or the design table): along each continuous
+    variable, with the others at the design's values, the nearest point on each side
+    within reach (:data:`CLIFF_REACH_M`, :data:`CLIFF_REACH_FRACTION`) whose objective
+    exceeds ``value`` by more than :data:`CLIFF_RISE`. Each: ``variable, side`` ('below'
+    or 'above'), ``at`` (its value), ``objective_MPa``."""
+    ok = rows[np.isfinite(rows["objective_MPa"].astype(float))]  # failed rows have none
+    out = []
+    for v in study.variables:
+        if v.kind != "continuous":
+            continue
+        same = np.ones(len(ok), bool)
+        for n in study.names:
+            if n != v.name:
+                same &= np.array([canonical(x) == canonical(design[n]) for x in ok[n]], bool)
+        x = ok[v.name].to_numpy(float)[same] - float(design[v.name])
+        f = ok["objective_MPa"].to_numpy(float)[same]
+        reach = CLIFF_REACH_M if v.unit == "m" else CLIFF_REACH_FRACTION * v.span
+        for side, on_side in (("below", x < 0), ("above", x > 0)):
+            hit = on_side & (np.abs(x) <= reach * (1 + 1e-9)) & (f > value * (1 + CLIFF_RISE))
+            if hit.any():
+                i = np.flatnonzero(hit)[np.argmin(np.abs(x[hit]))]
+                out.append({"variable": v.name, "side": side,
+                            "at": float(x[i] + float(design[v.name])),
+                            "objective_MPa": float(f[i])})
+    return out
+
+
 def per_person(table: pd.DataFrame, study, best: Mapping | None) -> list[dict]:
     """Every person's own best design (what an adjustable workstation should reach).
 
