@@ -21,7 +21,8 @@ elbow_height_m``
     Failed: the evaluation raised an error (``reason``); infeasible: a constraint is
     violated (``violations``).
 ``warnings, n_warnings``
-    Range-of-motion and load warnings of the evaluation, ``'; '``-separated.
+    Range-of-motion and load warnings of the evaluation, ``'; '``-separated (a warning's
+    details in parentheses may hold ``'; '`` too: :func:`split_warnings`).
 ``constraint_<k>_<kind>_<unit>``
     The measured quantity of constraint k (N·m, N, MPa, or a count).
 ``idp_<level>_MPa``
@@ -38,6 +39,7 @@ keeps flushed chunks of an unfinished run beside them.
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import json
 import re
@@ -50,6 +52,7 @@ import numpy as np
 import pandas as pd
 
 from ..constants import NEAR_BEST
+from ..errors import distances_text
 from ..names import LEVELS
 from ..report.io import atomic_target
 
@@ -68,6 +71,8 @@ FIXED_COLUMNS = ("case_id", "source") + PERSON_COLUMNS + OUTCOME_COLUMNS + LEVEL
 MODEL_VERSION = "7"
 
 _ROM_WARNING = re.compile(r"^(.+?) = \S+ deg is past its limit")
+#: Target distances as the tables of older runs hold them (a Python dict, m).
+_OLD_DISTANCES = re.compile(r"remaining target distance m: (\{[^{}]*\}|none)")
 
 #: Unit suffix of each constraint kind's measured quantity.
 CONSTRAINT_UNITS = {"max_joint_moment": "Nm", "max_joint_force": "N", "max_compression": "N",
@@ -78,6 +83,32 @@ CONSTRAINT_UNITS = {"max_joint_moment": "Nm", "max_joint_force": "N", "max_compr
 def constraint_column(k: int, kind: str) -> str:
     """Column name of constraint ``k``'s measured quantity."""
     return f"constraint_{k}_{kind}_{CONSTRAINT_UNITS[kind]}"
+
+
+def split_warnings(text: str) -> list[str]:
+    """The warnings of a row's ``warnings`` text: split at each ``'; '`` outside
+    parentheses (inside them, it separates one warning's details)."""
+    out, depth, start = [], 0, 0
+    for i, ch in enumerate(text):
+        if ch == "(":
+            depth += 1
+        elif ch == ")":
+            depth = max(depth - 1, 0)
+        elif depth == 0 and text.startswith("; ", i):
+            out.append(text[start:i])
+            start = i + 2
+    out.append(text[start:])
+    return [w.strip() for w in out if w.strip()]
+
+
+def readable_warning(text: str) -> str:
+    """A warning as the report shows it: target distances stored as a dict of m by older
+    runs (kept and reused by case id) in the words of newer ones (``grip_l 1.0 cm``)."""
+    def words(m):
+        found = m.group(1)
+        return "remaining target distance " + (
+            "none" if found == "none" else distances_text(ast.literal_eval(found)))
+    return _OLD_DISTANCES.sub(words, text)
 
 
 def canonical(value):
@@ -228,6 +259,61 @@ def near_best(rows: pd.DataFrame, name: str, tolerance: float = NEAR_BEST
     while hi < len(value) - 1 and inside[hi + 1]:
         hi += 1
     return float(ok[name].iloc[lo]), float(ok[name].iloc[hi])
+
+
+#: A best design within this fraction of a variable's span from one of its bounds lies
+#: at the edge of the range searched (the best may lie beyond it).
+EDGE_FRACTION = 0.005
+#: A sharp rise next to a best design: an evaluated point within 1 cm of it along one
+#: variable (lengths, m), or within this fraction of the span (other units), whose
+#: objective exceeds the best's by more than CLIFF_RISE.
+CLIFF_REACH_M = 0.01
+CLIFF_REACH_FRACTION = 0.01
+CLIFF_RISE = 0.20
+
+
+def at_edges(design: Mapping, study) -> list[tuple[object, str]]:
+    """The variables at whose bound ``design`` lies (within :data:`EDGE_FRACTION` of
+    the span): ``(variable, 'lower' | 'upper')``."""
+    out = []
+    for v in study.variables:
+        if v.kind == "categorical" or v.span <= 0:
+            continue
+        x, tol = float(design[v.name]), EDGE_FRACTION * v.span
+        if x <= v.lower + tol:
+            out.append((v, "lower"))
+        elif x >= v.upper - tol:
+            out.append((v, "upper"))
+    return out
+
+
+def cliffs(rows: pd.DataFrame, design: Mapping, value: float, study) -> list[dict]:
+    """Sharp rises next to a best ``design`` (objective ``value``, MPa) among the
+    evaluated ``rows`` (a person's rows, or the design table): along each continuous
+    variable, with the others at the design's values, the nearest point on each side
+    within reach (:data:`CLIFF_REACH_M`, :data:`CLIFF_REACH_FRACTION`) whose objective
+    exceeds ``value`` by more than :data:`CLIFF_RISE`. Each: ``variable, side`` ('below'
+    or 'above'), ``at`` (its value), ``objective_MPa``."""
+    ok = rows[np.isfinite(rows["objective_MPa"].astype(float))]  # failed rows have none
+    out = []
+    for v in study.variables:
+        if v.kind != "continuous":
+            continue
+        same = np.ones(len(ok), bool)
+        for n in study.names:
+            if n != v.name:
+                same &= np.array([canonical(x) == canonical(design[n]) for x in ok[n]], bool)
+        x = ok[v.name].to_numpy(float)[same] - float(design[v.name])
+        f = ok["objective_MPa"].to_numpy(float)[same]
+        reach = CLIFF_REACH_M if v.unit == "m" else CLIFF_REACH_FRACTION * v.span
+        for side, on_side in (("below", x < 0), ("above", x > 0)):
+            hit = on_side & (np.abs(x) <= reach * (1 + 1e-9)) & (f > value * (1 + CLIFF_RISE))
+            if hit.any():
+                i = np.flatnonzero(hit)[np.argmin(np.abs(x[hit]))]
+                out.append({"variable": v.name, "side": side,
+                            "at": float(x[i] + float(design[v.name])),
+                            "objective_MPa": float(f[i])})
+    return out
 
 
 def per_person(table: pd.DataFrame, study, best: Mapping | None) -> list[dict]:
@@ -394,7 +480,8 @@ class StudyResult:
         items: dict[str, int] = {}
         for text in self.table["warnings"]:
             kinds = set()
-            for w in filter(None, (s.strip() for s in text.split("; "))):
+            for w in split_warnings(text):
+                w = readable_warning(w)
                 w = w.split(": ", 1)[1] if w.startswith("posture ") and ": " in w else w
                 m = _ROM_WARNING.match(w)
                 if w.startswith("... and "):
