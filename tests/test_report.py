@@ -393,3 +393,8 @@ def test_summary_warns_of_a_sharp_rise_next_to_a_best():
     smooth = _synthetic({"female P5": dict(zip(heights, [0.40, 0.45, 0.45, 0.45, 0.46])),
                          "male P95": dict(zip(heights, [0.95, 0.70, 0.60, 0.65, 1.00]))})
     assert "rises sharply" not in _summary(smooth)
+
+
+def test_summary_says_the_objective_sees_the_spine_only_beside_the_guidance():
+    r = _synthetic({"female P5": {0.7: 0.5, 0.8: 0.6}, "male P95": {0.7: 0.7, 0.8: 0.6}})
+    assert "The optimiser sees the spine only" in _summary(r)

@@ -173,7 +173,9 @@ def summary(result) -> list[str]:
     for v in _surface_vars(s):
         bands = "; ".join(b.describe() for b in guidance.bands(v.work))
         out.append(f"Published guidance for a standing work surface ({bands}; see the "
-                   "references) is a check beside the optimiser, not a target:")
+                   "references) is a check beside the optimiser, not a target. The "
+                   "optimiser sees the spine only: how high the arms must be held, which "
+                   "the guidance rests on, is not in its objective:")
         for e in own:
             elbow = e["elbow_height_m"]
             ranges = ", ".join(f"{b.source} {b.work} {lo * 100:.0f}-{hi * 100:.0f} cm"
