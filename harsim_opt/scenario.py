@@ -58,6 +58,7 @@ from .body import Skeleton, build_skeleton, ground, set_arm_elevation, set_joint
 from .body.skeleton import DOF_INDEX, LEVELS
 from .constants import GRAVITY
 from .errors import InputError, PostureWarning
+from .lengths import implausible
 from .loads.model import PointLoad, Support
 from .names import SEGMENTS
 from .pressure import MODELS
@@ -206,7 +207,10 @@ def _check_posture(r: _Reader, t: dict) -> None:
     for side in elev:
         r.number(elev, side, "posture.arm_elevation_deg")
     if "seat_height_m" in t:
-        r.number(t, "seat_height_m", "posture", positive=True)
+        problem = implausible(r.number(t, "seat_height_m", "posture", positive=True),
+                              "height")
+        if problem:
+            r.fail("posture.seat_height_m", t["seat_height_m"], problem)
     if "pelvis_tilt_deg" in t:
         r.number(t, "pelvis_tilt_deg", "posture")
     r.boolean(t, "ground", "posture", True)

@@ -258,3 +258,39 @@ def test_bad_options_give_one_line_and_status_2(capsys, argv):
     err = capsys.readouterr().err
     assert exc.value.code == 2 and len(err.strip().splitlines()) == 1
     assert "error:" in err and "--help" in err
+
+
+STANDING = ROOT / "studies" / "scenarios" / "standing_work_table.toml"
+
+
+@pytest.mark.parametrize("old,new,needles", [
+    ("height = 0.90", "height = 90",
+     ["workplace.table.height = 90", "in m (did you give cm? 90 cm is 0.9 m)", "line 11"]),
+    ("depth = 0.8", "depth = 80", ["workplace.table.depth = 80", "did you give cm?"]),
+    ("position = [0.20, 0.0]", "position = [20, 0]",
+     ["workplace.table.position = [20, 0]", "did you give cm? 20 cm is 0.2 m", "line 14"]),
+    ("position = [0.35, 0.12, 0.96]", "position = [35, 12, 96]",
+     ["task.targets[0].position = [35, 12, 96]", "96 cm is 0.96 m", "line 21"]),
+    ("height = 0.90", "height = 900", ["workplace.table.height = 900", "at most 2.5 m"]),
+])
+def test_scenario_workplace_lengths_in_cm_exit_2(capsys, tmp_path, old, new, needles):
+    """A table height of 90 (cm for m) used to give exit 0 and the output of 0.90 (the
+    table out of reach); now it is refused like every bad input."""
+    text = STANDING.read_text()
+    assert old in text
+    path = tmp_path / "cm.toml"
+    path.write_text(text.replace(old, new, 1))
+    code, out, err = run(capsys, "evaluate", str(path))
+    assert code == 2 and out == "" and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1 and str(path) in err
+    for needle in needles:
+        assert needle in err, (needle, err)
+
+
+def test_scenario_seat_height_in_cm_is_refused(capsys, tmp_path):
+    path = tmp_path / "seat.toml"
+    path.write_text(SUBJECT + "[posture]\nbase = 'sitting'\nseat_height_m = 45\n")
+    code, _, err = run(capsys, "evaluate", str(path))
+    assert code == 2 and "posture.seat_height_m = 45" in err and "did you give cm?" in err
+    assert "line 7" in err
+

@@ -243,3 +243,65 @@ def test_items_are_frozen_dataclasses():
     t = Table()
     with pytest.raises(dataclasses.FrozenInstanceError):
         t.height = 1.0
+
+
+@pytest.mark.parametrize("make, field, value, hint", [
+    (lambda: Table(height=90), "table.height", 90, "did you give cm? 90 cm is 0.9 m"),
+    (lambda: Table(depth=80), "table.depth", 80, "did you give cm? 80 cm is 0.8 m"),
+    (lambda: Table(position=[20, 0]), "table.position", [20, 0], "20 cm is 0.2 m"),
+    (lambda: Table(knee_space=60), "table.knee_space", 60, "60 cm is 0.6 m"),
+    (lambda: Shelf(height=140), "shelf.height", 140, "140 cm is 1.4 m"),
+    (lambda: Seat(height=45), "seat.height", 45, "45 cm is 0.45 m"),
+    (lambda: Seat(position=[0, 300]), "seat.position", [0, 300], "300 cm is 3 m"),
+    (lambda: Crate(size=[30, 40, 33]), "crate.size", [30, 40, 33], "30 cm is 0.3 m"),
+    (lambda: Crate(position=[41, 0, 0]), "crate.position", [41, 0, 0], "41 cm is 0.41 m"),
+    (lambda: Crate(handle_height=30), "crate.handle_height", 30, "30 cm is 0.3 m"),
+    (lambda: Crate(handles={"l": [0, 20, 25], "r": [0, -20, 25]}), "crate.handles", None,
+     "20 cm is 0.2 m"),
+])
+def test_workplace_lengths_typed_in_cm_are_refused_with_a_hint(make, field, value, hint):
+    """A table 90 m high is a height typed in cm: refused, the message names the field and
+    the value and asks whether cm were given (heights <= 2.5 m, sizes <= 3 m, positions
+    within 5 m)."""
+    with pytest.raises(InputError) as info:
+        make()
+    exc = info.value
+    assert exc.field == field
+    if value is not None:
+        assert np.array_equal(np.asarray(exc.value, float), np.asarray(value, float))
+    assert "in m (did you give cm?" in exc.allowed and hint in exc.allowed
+
+
+def test_implausible_lengths_without_a_cm_reading_get_the_bound_only():
+    from harsim_opt.lengths import BOUNDS, implausible
+
+    with pytest.raises(InputError) as info:
+        Table(height=700)  # 7 m in cm too: no hint
+    assert "did you give cm" not in info.value.allowed
+    assert "at most 2.5 m" in info.value.allowed
+    assert BOUNDS == {"height": (0.0, 2.5), "size": (0.0, 3.0), "position": (-5.0, 5.0)}
+    assert implausible(2.5, "height") is None and implausible(-5, "position") is None
+    assert implausible(3.0, "size") is None and implausible(3.01, "size") is not None
+    # only the coordinates out of range are read in cm
+    text = implausible([0.35, 0.12, 96], "position")
+    assert "96 cm is 0.96 m" in text and "0.35 cm" not in text
+    # plausible workplaces still build
+    Workplace(table=Table(height=2.5, depth=3.0, position=[-5.0, 5.0]),
+              seat=Seat(height=0.45), crate=Crate(position=[0.4, 0.0, 2.0]))
+
+
+def test_task_positions_typed_in_cm_are_refused():
+    posture = pytest.importorskip("harsim_opt.posture")
+    FootPlacement, HandTarget, Task = posture.FootPlacement, posture.HandTarget, posture.Task
+
+    with pytest.raises(InputError) as info:
+        HandTarget("grip_r", [35, -12, 96])
+    assert info.value.field == "target grip_r.position"
+    assert "did you give cm? 35 cm is 0.35 m, -12 cm is -0.12 m, 96 cm is 0.96 m" \
+        in info.value.allowed
+    with pytest.raises(InputError, match="did you give cm"):
+        FootPlacement(width=25)
+    with pytest.raises(InputError, match="did you give cm"):
+        FootPlacement(midpoint=[10, 0])
+    with pytest.raises(InputError, match="did you give cm"):
+        Task(look_at=(50, 0, 100))

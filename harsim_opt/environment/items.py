@@ -17,7 +17,8 @@ origin on the floor between the heels). Items face the subject: a table's or she
 front edge is the edge nearest the subject, at ``position[0]`` (m, along x), the item
 extends forward (+x) from it and is centred at ``position[1]`` (y). A seat faces +x; its
 ``position`` is the front edge of the pan. Heights are of the top surface above the floor.
-Dimensions in m, angles in rad, masses in kg.
+Dimensions in m, angles in rad, masses in kg; a height above 2.5 m, a size above 3 m or a
+position farther than 5 m (a value typed in cm) is refused (:mod:`harsim_opt.lengths`).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import InputError
+from ..lengths import check_plausible
 from .primitives import Box, Cylinder, Plane, Primitive
 from .surfaces import Surface
 
@@ -55,19 +57,27 @@ ARMREST_GAP = 0.02
 BOARD_THICKNESS = 0.04
 
 
-def _length(value, name: str, *, allow_zero: bool = False) -> float:
+def _length(value, name: str, *, allow_zero: bool = False, kind: str = "size") -> float:
+    """A non-negative or positive length in m within the plausibility bound of its
+    ``kind`` (:data:`harsim_opt.lengths.BOUNDS`: height, size)."""
     v = float(value)
     ok = np.isfinite(v) and (v >= 0 if allow_zero else v > 0)
     if not ok:
         raise InputError(name, value, "must be a " + ("non-negative" if allow_zero else
                                                       "positive") + " length in m")
+    check_plausible(v, name, kind, value)
     return v
+
+
+#: The kind of plausibility bound of a dimension (others: ``size``).
+_KIND = {"height": "height"}
 
 
 def _xy(value, name: str) -> np.ndarray:
     v = np.asarray(value, float)
     if v.shape != (2,) or not np.all(np.isfinite(v)):
         raise InputError(name, value, "must be [x, y] in m")
+    check_plausible(v, name, "position", value)
     return v
 
 
@@ -131,7 +141,8 @@ class Table(Item):
 
     def __post_init__(self):
         for name in ("height", "depth", "width", "thickness"):
-            object.__setattr__(self, name, _length(getattr(self, name), f"table.{name}"))
+            object.__setattr__(self, name, _length(getattr(self, name), f"table.{name}",
+                                                   kind=_KIND.get(name, "size")))
         if self.thickness >= self.height:
             raise InputError("table.thickness", self.thickness, "must be below the height")
         object.__setattr__(self, "position", _xy(self.position, "table.position"))
@@ -198,7 +209,8 @@ class Shelf(Item):
 
     def __post_init__(self):
         for name in ("height", "depth", "width", "thickness"):
-            object.__setattr__(self, name, _length(getattr(self, name), f"shelf.{name}"))
+            object.__setattr__(self, name, _length(getattr(self, name), f"shelf.{name}",
+                                                   kind=_KIND.get(name, "size")))
         object.__setattr__(self, "position", _xy(self.position, "shelf.position"))
 
     def surfaces(self):
@@ -248,7 +260,8 @@ class Seat(Item):
 
     def __post_init__(self):
         for name in ("height", "pan_depth", "pan_width", "armrest_length"):
-            object.__setattr__(self, name, _length(getattr(self, name), f"seat.{name}"))
+            object.__setattr__(self, name, _length(getattr(self, name), f"seat.{name}",
+                                                   kind=_KIND.get(name, "size")))
         if self.backrest_height is not None:
             object.__setattr__(self, "backrest_height",
                                _length(self.backrest_height, "seat.backrest_height"))
@@ -333,12 +346,14 @@ class Crate(Item):
             raise InputError("crate.mass", self.mass, "must be a non-negative mass in kg")
         object.__setattr__(self, "mass", m)
         size = np.asarray(self.size, float)
-        if size.shape != (3,) or np.any(~(size > 0)):
+        if size.shape != (3,) or np.any(~(size > 0)) or not np.all(np.isfinite(size)):
             raise InputError("crate.size", self.size, "must be three positive lengths, m")
+        check_plausible(size, "crate.size", "size", self.size)
         object.__setattr__(self, "size", size)
         pos = np.asarray(self.position, float)
         if pos.shape != (3,) or not np.all(np.isfinite(pos)):
             raise InputError("crate.position", self.position, "must be [x, y, z_bottom], m")
+        check_plausible(pos, "crate.position", "position", self.position)
         object.__setattr__(self, "position", pos)
         object.__setattr__(self, "handle_height",
                            _length(self.handle_height, "crate.handle_height", allow_zero=True))
@@ -353,6 +368,8 @@ class Crate(Item):
                 raise InputError("crate.handles", self.handles,
                                  "must be {l = [x, y, z], r = [x, y, z]}: finite offsets "
                                  "from the bottom centre, m")
+            for v in h.values():
+                check_plausible(v, "crate.handles", "position", self.handles)
             object.__setattr__(self, "handles", h)
 
     @property

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..lengths import check_plausible
 from ..loads.model import check_contact_options
 from ..names import SIDES
 
@@ -59,6 +60,7 @@ class HandTarget:
             if p.shape != (3,) or not np.all(np.isfinite(p)):
                 raise InputError(f"target {self.landmark}.position", self.position,
                                  "must be [x, y, z] in m or a reference 'item.point'")
+            check_plausible(p, f"target {self.landmark}.position", "position", self.position)
             object.__setattr__(self, "position", p)
         if self.orientation is not None:
             r = np.asarray(self.orientation, float)
@@ -158,11 +160,14 @@ class FootPlacement:
         m = np.asarray(self.midpoint, float)
         if m.shape != (2,) or not np.all(np.isfinite(m)):
             raise InputError("feet.midpoint", self.midpoint, "must be [x, y] in m")
+        check_plausible(m, "feet.midpoint", "position", self.midpoint)
         object.__setattr__(self, "midpoint", m)
         if not np.isfinite(self.yaw):
             raise InputError("feet.yaw", self.yaw, "must be a finite angle in rad")
         if self.width is not None and not (np.isfinite(self.width) and self.width > 0):
             raise InputError("feet.width", self.width, "must be a positive distance in m")
+        if self.width is not None:
+            check_plausible(self.width, "feet.width", "size", self.width)
 
 
 @dataclass(frozen=True)
@@ -252,6 +257,7 @@ class Task:
             if point.shape != (3,) or not np.all(np.isfinite(point)):
                 raise InputError("task.look_at", self.look_at,
                                  '"hands", a workplace point or [x, y, z] in m')
+            check_plausible(point, "task.look_at", "position", self.look_at)
             object.__setattr__(self, "look_at", tuple(float(v) for v in point))
         if self.look_at == "hands" and not self.targets and self.hold is None:
             raise InputError("task.look_at", self.look_at, "needs hand targets (or a hold)")

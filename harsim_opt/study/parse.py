@@ -34,8 +34,9 @@ Layout (SI units; keys carry their unit where it is not obvious)::
     point = "grip_r"
     mass_kg = "2.5 * ${parts}"           # an expression of design variables
 
-    [variables.table_height]             # continuous: min, max (unit is a label)
-    min = 0.70
+    [variables.table_height]             # continuous: min, max (unit is a label; "m":
+                                         # a length, within +-5 m, e.g. not 70 for cm)
+    min = 0.60
     max = 1.20
     unit = "m"
     role = "work_surface_height"         # the report shows the published guidance band
@@ -100,6 +101,7 @@ from ..anthropometry import AGE_GROUPS, check_percentile, normalise_sex
 from ..constants import NIOSH_COMPRESSION_DESIGN
 from ..errors import InputError
 from ..evaluate import DISC_LEVELS
+from ..lengths import implausible
 from ..names import ARM_JOINTS, JOINTS, LEG_JOINTS, LEVELS
 from ..reader import Reader, read_text, read_toml, subject_from_table
 from .check import check_template
@@ -460,6 +462,11 @@ def _numeric(r: _Reader, name: str, kind: str, spec: Mapping, where: str,
     integer = kind == "integer"
     lo = r.number(spec, "min", where, integer=integer)
     hi = r.number(spec, "max", where, integer=integer)
+    if common["unit"] == "m":  # a length: typed in cm it would pass as a 70 m table
+        for key, x in (("min", lo), ("max", hi)):
+            problem = implausible(x, "position", "a length")
+            if problem:
+                r.fail(f"{where}.{key}", spec[key], problem)
     if not hi > lo:
         r.fail(f"{where}.max", spec["max"], f"must be greater than min = {spec['min']!r}")
     points = (r.number(spec, "points", where, integer=True, minimum=2)
