@@ -124,6 +124,10 @@ def load_scenario(path: str | Path) -> Scenario:
 def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
     """Parse scenario TOML text; ``source`` names it in error messages."""
     data = read_toml(text, source)
+    if "study" in data or ("scenario" in data and "variables" in data):
+        found = ", ".join(f"[{k}]" for k in ("study", "scenario", "variables") if k in data)
+        raise InputError("file", source, f"this is a study file ({found}), not a scenario; "
+                                         f"use harsim-opt run {source}")
     r = _Reader(source, text)
     return dataclasses.replace(scenario_from_dict(data, r), source=source, text=text)
 

@@ -59,6 +59,26 @@ def _radians(table: dict, where: str) -> dict:
     return out
 
 
+#: Units of the numeric fields of the task and workplace classes that are not lengths in
+#: m (for messages); ``""``: a plain number.
+UNITS = {"mass": "kg", "backrest_angle": "rad", "yaw": "rad", "stiffness": "N/m",
+         "max_force": "N", "friction": "", "weight": "", "orientation": ""}
+#: Fields of the task classes that are lengths in m (every numeric field of a workplace
+#: item is, but those in :data:`UNITS`).
+TASK_LENGTHS = ("position", "midpoint", "width", "look_at")
+
+
+def _wants_numbers(cls, name: str, kind: str) -> str:
+    """What a numeric field allows, in plain words: ``must be a number in m``."""
+    from .environment.items import Item
+
+    unit = UNITS.get(name, "m" if issubclass(cls, Item) or name in TASK_LENGTHS else "")
+    what = "numbers" if any(t in kind for t in ("ndarray", "tuple", "Mapping")) else "a number"
+    if name == "handles":
+        what = "{l = [x, y, z], r = [x, y, z]} of numbers"
+    return f"must be {what}" + (f" in {unit}" if unit else "") + ", not text"
+
+
 def _build(cls, table, where: str):
     """``cls(**table)`` with unknown keys and bad values reported by field name."""
     if not isinstance(table, dict):
@@ -80,8 +100,7 @@ def _build(cls, table, where: str):
                                 else ""))
     for k, v in table.items():  # text where the field wants numbers: name the field
         if isinstance(v, str) and "str" not in str(fields[k].type):
-            raise InputError(f"{where}.{k}", v, f"must be a number (or numbers), not text: "
-                             f"{fields[k].type}")
+            raise InputError(f"{where}.{k}", v, _wants_numbers(cls, k, str(fields[k].type)))
     try:
         return cls(**table)
     except InputError as exc:

@@ -272,6 +272,10 @@ STANDING = ROOT / "studies" / "scenarios" / "standing_work_table.toml"
     ("position = [0.35, 0.12, 0.96]", "position = [35, 12, 96]",
      ["task.targets[0].position = [35, 12, 96]", "96 cm is 0.96 m", "line 21"]),
     ("height = 0.90", "height = 900", ["workplace.table.height = 900", "at most 2.5 m"]),
+    ("height = 0.90", 'height = "high"',
+     ["workplace.table.height = 'high'", "must be a number in m, not text"]),
+    ("position = [0.20, 0.0]", 'position = "front"',
+     ["workplace.table.position = 'front'", "must be numbers in m, not text"]),
 ])
 def test_scenario_workplace_lengths_in_cm_exit_2(capsys, tmp_path, old, new, needles):
     """A table height of 90 (cm for m) used to give exit 0 and the output of 0.90 (the
@@ -285,6 +289,7 @@ def test_scenario_workplace_lengths_in_cm_exit_2(capsys, tmp_path, old, new, nee
     assert len(err.strip().splitlines()) == 1 and str(path) in err
     for needle in needles:
         assert needle in err, (needle, err)
+    assert "float" not in err
 
 
 def test_scenario_seat_height_in_cm_is_refused(capsys, tmp_path):
@@ -294,3 +299,17 @@ def test_scenario_seat_height_in_cm_is_refused(capsys, tmp_path):
     assert code == 2 and "posture.seat_height_m = 45" in err and "did you give cm?" in err
     assert "line 7" in err
 
+
+def test_run_on_a_scenario_file_says_use_evaluate(capsys):
+    code, out, err = run(capsys, "run", str(STANDING), "--quiet")
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert str(STANDING) in err and "this is a scenario file" in err
+    assert "use harsim-opt evaluate" in err and "unknown key" not in err
+
+
+def test_evaluate_on_a_study_file_says_use_run(capsys):
+    study = ROOT / "studies" / "workstation_height.toml"
+    code, out, err = run(capsys, "evaluate", str(study))
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert str(study) in err and "this is a study file" in err and "use harsim-opt run" in err
+    assert "description" not in err  # not the whole [study] table as the value

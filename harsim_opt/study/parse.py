@@ -121,6 +121,8 @@ from .people import (
 TOP_KEYS = ("study", "population", "scenario", "variables", "objective", "constraint",
             "method", "reduced")
 STUDY_KEYS = ("name", "description")
+#: Top-level tables that make a file a scenario (``harsim-opt evaluate``), not a study.
+SCENARIO_KEYS = ("subject", "posture", "task")
 POPULATION_KEYS = ("sexes", "stature_percentiles", "mass_percentiles", "age_groups", "people",
                    "person")
 VARIABLE_KEYS = ("type", "min", "max", "unit", "label", "points", "step", "values", "value",
@@ -224,11 +226,14 @@ def load_study(path: str | Path) -> Study:
     return parse_study(read_text(path), str(path), default_name=path.stem)
 
 
-
-
 def parse_study(text: str, source: str = "<study>", *, default_name: str = "study") -> Study:
     """Parse study TOML text; ``source`` names it in error messages."""
     data = read_toml(text, source)
+    if "study" not in data and "scenario" not in data and any(
+            k in data for k in SCENARIO_KEYS):
+        found = ", ".join(f"[{k}]" for k in SCENARIO_KEYS if k in data)
+        raise InputError("file", source, f"this is a scenario file ({found}, no [study]), "
+                                         f"not a study; use harsim-opt evaluate {source}")
     r = _Reader(source, text)
     r.keys(data, TOP_KEYS, "")
     head = r.table(data, "study")
