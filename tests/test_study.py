@@ -525,3 +525,35 @@ def test_person_keys_tell_apart_bodies_that_differ_only_in_own_lengths_or_scalin
     longer = Person("c", Subject("male", 1.75, 75.0, segment_lengths={"thigh": 0.45}))
     assert len({plain.key, scaled.key, longer.key}) == 3
     assert plain.key == '["male", "1.75", "75.0", "20+"]'
+
+
+def test_a_height_variable_beyond_a_tables_reach_is_refused_by_the_template_check(tmp_path):
+    """Within the variable's bound of lengths (+-5 m) but above the table's (2.5 m): the
+    filled template names the table's field and the design."""
+    pytest.importorskip("harsim_opt.posture")
+    from harsim_opt.study.templates import render_study
+
+    text = render_study("workstation-height", variables={"table_height": (0.6, 3.0)})
+    with pytest.raises(InputError) as info:
+        load_study(write(tmp_path, text))
+    exc = info.value
+    assert exc.field == "scenario.workplace.table.height" and exc.value == 3.0
+    assert "at most 2.5 m" in exc.allowed and "table_height = 3.0" in exc.allowed
+
+
+@pytest.mark.parametrize("key", ["workstation-height", "handling-strategies",
+                                 "support-placement", "seated-workstation"])
+def test_example_studies_are_the_templates_with_their_defaults(key):
+    """``studies/<task>.toml`` is what ``harsim-opt new --task <task>`` writes: a fix in
+    one (the workstation's range from 0.6 m, the side table that no longer overhangs the
+    box) is a fix in the other."""
+    from pathlib import Path
+
+    from harsim_opt.study.templates import TASKS, render_study
+
+    name = key.replace("-", "_")
+    path = f"studies/{name}.toml"
+    example = (Path(__file__).resolve().parents[1] / path).read_text()
+    assert render_study(key, name=name, path=path) == example
+    if key == "workstation-height":
+        assert TASKS[key].variables[0].range == (0.6, 1.2)

@@ -564,3 +564,27 @@ def test_new_asks_on_a_terminal(tmp_path, monkeypatch, capsys):
     assert (s.variable("support_x").lower, s.variable("support_x").upper) == (0.3, 0.5)
     assert (s.variable("support_height").lower, s.variable("support_height").upper) == (0.8, 1.2)
     assert "no terminal" not in capsys.readouterr().err
+
+
+def test_new_refuses_a_length_range_in_cm(tmp_path, capsys):
+    """``--variable table_height=70:120`` used to write a 70-120 m table (run then found
+    no feasible design); now it is refused with the hint, and nothing is written."""
+    study = tmp_path / "cm.toml"
+    rc = cli(["new", "--task", "workstation-height", "--variable", "table_height=70:120",
+              "--out-study", str(study), "--no-run"])
+    err = capsys.readouterr().err
+    assert rc == 2 and not study.exists() and len(err.strip().splitlines()) == 1
+    assert "--variable = 'table_height=70:120'" in err
+    assert "in m (did you give cm? 70 cm is 0.7 m, 120 cm is 1.2 m)" in err
+    assert cli(["new", "--task", "support-placement", "--variable", "support_height=0.8:3",
+                "--out-study", str(study), "--no-run"]) == 2  # a height: at most 2.5 m
+    assert "at most 2.5 m" in capsys.readouterr().err
+
+
+def test_new_default_table_heights_start_at_0_6(tmp_path, capsys):
+    study = tmp_path / "d.toml"
+    assert cli(["new", "--out-study", str(study), "--no-run"]) == 0
+    assert "--variable table_height=0.6:1.2" in capsys.readouterr().err
+    s = parse_study(study.read_text(), str(study))
+    assert (s.variable("table_height").lower, s.variable("table_height").upper) == (0.6, 1.2)
+

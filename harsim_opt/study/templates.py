@@ -18,16 +18,21 @@ the item class (see :mod:`harsim_opt.task_file`).
 from __future__ import annotations
 
 import json
+import math
+import textwrap
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from ..errors import InputError
+from ..lengths import implausible
 
 
 @dataclass(frozen=True)
 class VariableTemplate:
     """A design variable a template offers: continuous ``(min, max)`` or categorical
-    ``values`` (``fixed_values``: only these are allowed, they have ``when`` tables)."""
+    ``values`` (``fixed_values``: only these are allowed, they have ``when`` tables).
+    ``dimension``: for a length in m, the kind of its plausibility bound (``height``,
+    ``size``, ``position``; :mod:`harsim_opt.lengths`): a range typed in cm is refused."""
 
     name: str
     comment: str
@@ -37,6 +42,8 @@ class VariableTemplate:
     fixed_values: bool = False
     extra: str = ""
     when: Mapping[str, str] = field(default_factory=dict)
+    dimension: str = ""
+    note: str = ""  # more of the file's comment on the variable (not in the question)
 
 
 @dataclass(frozen=True)
@@ -49,6 +56,7 @@ class TaskTemplate:
     objective: str
     method: str
     question: str
+    reduced_prescan: int = 5
 
 
 def _objective(comment: str, *, balance: bool) -> str:
@@ -97,7 +105,7 @@ _REDUCED = """
 [reduced]
 people = {people}
 points = {points}
-prescan = 5
+prescan = {prescan}
 maxiter = 2
 popsize = 3
 """
@@ -108,7 +116,8 @@ _WORKSTATION = TaskTemplate(
     "table height keeps the spine least loaded for each person, and which single fixed "
     "height is best for everyone?",
     (VariableTemplate("table_height", "height of the work surface above the floor", "m",
-                      (0.70, 1.20),
+                      (0.60, 1.20), dimension="height",
+                      note="(from 0.6 m: the smallest woman's own best lies below 0.7 m)",
                       extra='role = "work_surface_height"   # the report shows the published '
                             'guidance band\nwork = ["light", "heavy"]       # which bands: '
                             'precision, light, heavy'),),
@@ -163,14 +172,16 @@ kind = "reachable"
 kind = "balance"
 """,
     """
-# How: one variable, so a coarse pre-scan and then bounded Brent (scipy); every
-# person's own best height is searched too.
+# How: one variable, so a pre-scan every 5 cm and then bounded Brent (scipy) in the best
+# bracket; every person's own best height is searched too. The objective has several
+# basins (the posture changes with the table): a coarser pre-scan (7 points) left the
+# small man in a worse one (0.91 m, 0.70 MPa instead of 0.72 m, 0.64 MPa).
 [method]
 kind = "optimize"
 seed = 1
-prescan = 7
+prescan = 13
 """,
-    "the work-surface height of a standing workstation")
+    "the work-surface height of a standing workstation", reduced_prescan=7)
 
 _HANDLING = TaskTemplate(
     "handling-strategies", "Handling strategies: lifting a 15 kg box",
@@ -189,7 +200,8 @@ _HANDLING = TaskTemplate(
                                       'depth = 0.8, width = 1.2, position = [0.30, 0.0] }'})),
     """
 # The workplace: the box (its start position is set by the variable "origin") and a
-# table beside the person's left for the supported strategy's free hand.
+# table beside the person's left for the supported strategy's free hand, far enough to
+# the left (from y = 0.35 m) that its top does not overhang the box's left handle.
 [scenario.workplace.box]
 kind = "crate"
 mass = 15.0
@@ -201,7 +213,7 @@ kind = "table"
 height = 0.75
 depth = 0.6
 width = 0.8
-position = [0.15, 0.55]
+position = [0.15, 0.75]
 
 # The task: standing, holding the box by its handles, with the strategy of the variable.
 [scenario.task]
@@ -224,9 +236,9 @@ _SUPPORT = TaskTemplate(
     "height, the left forearm resting on a support pad. Where should the pad be (distance "
     "in front of the feet and height) to unload the spine?",
     (VariableTemplate("support_x", "distance of the pad's front edge in front of the heels",
-                      "m", (0.20, 0.60)),
+                      "m", (0.20, 0.60), dimension="position"),
      VariableTemplate("support_height", "height of the pad's top above the floor", "m",
-                      (0.80, 1.20))),
+                      (0.80, 1.20), dimension="height")),
     """
 # The workplace: a small pad (a shelf board 20 x 30 cm) for the left forearm.
 [scenario.workplace.pad]
@@ -274,9 +286,9 @@ _SEATED = TaskTemplate(
     "Sitting at a table, hands on the work surface, lower back against the backrest. "
     "Seat height, table height and backrest recline are chosen together.",
     (VariableTemplate("seat_height", "height of the seat pan above the floor", "m",
-                      (0.38, 0.55)),
+                      (0.38, 0.55), dimension="height"),
      VariableTemplate("table_height", "height of the table top above the floor", "m",
-                      (0.62, 0.80)),
+                      (0.62, 0.80), dimension="height"),
      VariableTemplate("backrest_recline", "backrest recline from the vertical", "deg",
                       (0.0, 25.0))),
     """
@@ -360,25 +372,42 @@ def parse_variable_option(text: str, task: TaskTemplate, field_name: str = "--va
     if name not in known:
         raise InputError(field_name, text, f"unknown variable for task {task.key}; allowed: "
                                            f"{', '.join(known)}")
-    v = known[name]
+    return name, parse_variable_spec(known[name], spec, field_name, text)
+
+
+def parse_variable_spec(v: VariableTemplate, spec: str, field_name: str, shown: str,
+                        *, flag: bool = True):
+    """The range ``MIN:MAX`` or the values ``A,B,C`` of variable ``v`` from ``spec``;
+    errors name ``field_name`` and ``shown`` (a flag and its text, or a question and the
+    answer: ``flag=False`` gives examples without ``NAME=``). A range of lengths in m must
+    be plausible (:mod:`harsim_opt.lengths`: a range typed in cm is refused)."""
+    name = f"{v.name}=" if flag else ""
     if v.range is not None:
         try:
             lo, hi = (float(x) for x in spec.split(":"))
+            if not (math.isfinite(lo) and math.isfinite(hi)):
+                raise ValueError(spec)
         except ValueError:
-            raise InputError(field_name, text, f"{name} is continuous: give MIN:MAX in "
-                                               f"{v.unit or 'its unit'}, e.g. "
-                                               f"{name}={v.range[0]}:{v.range[1]}") from None
+            raise InputError(field_name, shown, f"{v.name} is continuous: give MIN:MAX in "
+                                                f"{v.unit or 'its unit'}, e.g. "
+                                                f"{name}{v.range[0]:g}:{v.range[1]:g}"
+                             ) from None
+        if v.unit == "m":
+            kind = v.dimension or "position"
+            problem = implausible([lo, hi], kind, f"a range of {kind}s", each="each bound")
+            if problem:
+                raise InputError(field_name, shown, f"{v.name} {problem}")
         if not hi > lo:
-            raise InputError(field_name, text, "MAX must be greater than MIN")
-        return name, (lo, hi)
+            raise InputError(field_name, shown, "MAX must be greater than MIN")
+        return lo, hi
     values = tuple(x.strip() for x in spec.split(",") if x.strip())
     if not values:
-        raise InputError(field_name, text, f"give values, e.g. {name}={','.join(v.values)}")
+        raise InputError(field_name, shown, f"give values, e.g. {name}{','.join(v.values)}")
     if v.fixed_values:
         for x in values:
             if x not in v.values:
-                raise InputError(field_name, text, f"{name} may take: {', '.join(v.values)}")
-    return name, values
+                raise InputError(field_name, shown, f"{v.name} may take: {', '.join(v.values)}")
+    return values
 
 
 def render_study(task_key: str, *, name: str | None = None, path: str = "STUDY.toml",
@@ -416,7 +445,8 @@ def render_study(task_key: str, *, name: str | None = None, path: str = "STUDY.t
     out.append(t.scenario)
     out.append("\n# The design variables.")
     for v in t.variables:
-        out.append(f"\n# {v.comment}")
+        out.append("\n" + textwrap.fill(f"{v.comment} {v.note}".strip(), 84,
+                                        initial_indent="# ", subsequent_indent="# "))
         out.append(f"[variables.{v.name}]")
         if v.range is not None:
             lo, hi = overrides.get(v.name, v.range)
@@ -439,6 +469,7 @@ def render_study(task_key: str, *, name: str | None = None, path: str = "STUDY.t
     if len(t.variables) > 2 and not people:
         reduced = ["male P50"]  # three variables: one person keeps the quick check quick
     out.append(_REDUCED.format(people=_toml(list(dict.fromkeys(reduced))),
+                               prescan=t.reduced_prescan,
                                points=2 if t.key == "support-placement"
                                else 3 if len(t.variables) > 1 else 4))
     return "\n".join(s.rstrip("\n") for s in out) + "\n"
