@@ -588,3 +588,109 @@ def test_new_default_table_heights_start_at_0_6(tmp_path, capsys):
     s = parse_study(study.read_text(), str(study))
     assert (s.variable("table_height").lower, s.variable("table_height").upper) == (0.6, 1.2)
 
+
+def _new_piped(tmp_path, answers: str, *args):
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "harsim_opt.cli", "new", "--no-run", *args],
+                          input=answers, capture_output=True, text=True, cwd=tmp_path,
+                          env=env, timeout=120)
+
+
+def test_new_reads_piped_answers_line_by_line(tmp_path):
+    """``printf 'handling-strategies\\n' | harsim-opt new`` used to ignore the pipe and write
+    a workstation-height study; each line now answers the next question, the rest take
+    their defaults (said on stderr)."""
+    study = tmp_path / "piped.toml"
+    p = _new_piped(tmp_path, "handling-strategies\n", "--out-study", str(study))
+    assert p.returncode == 0, p.stderr
+    s = parse_study(study.read_text(), str(study))
+    assert s.names == ("strategy", "origin") and s.method.kind == "rank"
+    assert "task [workstation-height]: handling-strategies" in p.stderr  # the transcript
+    assert "input ended after 1 answer" in p.stderr and "--population = default" in p.stderr
+    assert "--task" not in p.stderr.split("defaults", 1)[1]
+    p = _new_piped(tmp_path, "support-placement\nfemale P50, male P95\n0.3:0.5\n\n",
+                   "--out-study", str(study), "--force")
+    assert p.returncode == 0, p.stderr
+    s = parse_study(study.read_text(), str(study))
+    assert [x.label for x in s.population] == ["female P50", "male P95"]
+    assert (s.variable("support_x").lower, s.variable("support_x").upper) == (0.3, 0.5)
+    assert (s.variable("support_height").lower, s.variable("support_height").upper) == (0.8, 1.2)
+    assert "using the defaults" not in p.stderr  # every question answered (empty: default)
+
+
+def test_new_piped_bad_answer_names_the_question_and_line(tmp_path):
+    study = tmp_path / "bad.toml"
+    p = _new_piped(tmp_path, "workstation-height\nfemale P5, male P95\n70:120\n",
+                   "--out-study", str(study))
+    assert p.returncode == 2 and not study.exists() and "Traceback" not in p.stderr
+    last = p.stderr.strip().splitlines()[-1]
+    assert last.startswith("harsim-opt new: error: stdin, line 3: height of the work "
+                           "surface above the floor")
+    assert "= '70:120'" in last and "in m (did you give cm?" in last
+
+
+class _TTY:
+    """A terminal's stdin for ``new``: ``input`` is patched, the stream only says tty."""
+
+    closed = False
+
+    def isatty(self):
+        return True
+
+
+def _answers(monkeypatch, answers):
+    it = iter(answers)
+    prompts = []
+
+    def fake_input(prompt=""):
+        prompts.append(prompt)
+        try:
+            return next(it)
+        except StopIteration:
+            raise EOFError from None
+
+    monkeypatch.setattr("sys.stdin", _TTY())
+    monkeypatch.setattr("builtins.input", fake_input)
+    return prompts
+
+
+def test_new_on_a_terminal_asks_again_after_a_bad_answer(tmp_path, monkeypatch, capsys):
+    """A typo used to end the session with exit 2 and a message naming the flag; now the
+    question is asked again, in its own words."""
+    prompts = _answers(monkeypatch, ["workstation", "workstation-height", "male 95",
+                                     "male P95", "70:120", "0.65:1.1"])
+    study = tmp_path / "asked.toml"
+    assert cli(["new", "--out-study", str(study), "--no-run"]) == 0
+    err = capsys.readouterr().err
+    assert [p.split(" [")[0] for p in prompts].count("task") == 2
+    assert "task = 'workstation': must be one of workstation-height" in err
+    assert ("who is the population (default, or e.g. \"female P5, male P95\") = 'male 95': "
+            "must read like 'female P5'") in err
+    assert "'70:120'" in err and "did you give cm?" in err
+    assert "--population =" not in err and "please answer again" in err
+    s = parse_study(study.read_text(), str(study))
+    assert [p.label for p in s.population] == ["male P95"]
+    assert (s.variable("table_height").lower, s.variable("table_height").upper) == (0.65, 1.1)
+
+
+def test_new_on_a_terminal_gives_up_after_three_bad_answers(tmp_path, monkeypatch, capsys):
+    _answers(monkeypatch, ["dancing", "singing", "sleeping"])
+    study = tmp_path / "never.toml"
+    assert cli(["new", "--out-study", str(study), "--no-run"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("harsim-opt new: error: task = 'sleeping': must be one of")
+    assert "3 answers refused; or give --task" in err[-1] and not study.exists()
+
+
+def test_new_on_a_terminal_end_of_input_takes_the_defaults(tmp_path, monkeypatch, capsys):
+    _answers(monkeypatch, ["seated-workstation"])  # then Ctrl-D
+    study = tmp_path / "eof.toml"
+    assert cli(["new", "--out-study", str(study), "--no-run"]) == 0
+    err = capsys.readouterr().err
+    assert "input ended after" not in err and "the input ended: using the defaults" in err
+    assert parse_study(study.read_text(), str(study)).names == (
+        "seat_height", "table_height", "backrest_recline")

@@ -12,8 +12,11 @@ the CLI), 130 when interrupted (the finished chunks are kept: run again to resum
 ``harsim-opt new`` asks what the task is, who the population is and which variables and
 ranges to use, writes a commented study file and runs it. Every question has a flag
 (``--task``, ``--population``, ``--variable NAME=MIN:MAX`` or ``NAME=A,B``, ``--method``,
-``--name``, ``--out-study``, ``--no-run``); without a terminal, missing answers take their
-defaults and the command says so.
+``--name``, ``--out-study``, ``--no-run``). On a terminal a bad answer is asked again;
+without one, each line of stdin answers the next question (``printf
+'handling-strategies\\n' | harsim-opt new``) and a bad answer ends the command with status
+2; when the input ends (or there is none, ``< /dev/null``), the remaining answers take
+their defaults and the command says so.
 """
 
 from __future__ import annotations
@@ -132,52 +135,156 @@ def configure_new(parser: argparse.ArgumentParser) -> None:
     _add_run_options(parser)
 
 
-class _Asker:
-    """Answers from flags, else from the terminal, else defaults (said on stderr)."""
+#: Answers a terminal user may give to one question before ``new`` gives up.
+MAX_ATTEMPTS = 3
 
-    def __init__(self, interactive: bool):
-        self.interactive = interactive
+
+class _Asker:
+    """Answers from flags, else from the user: on a terminal each question is asked (again
+    after a bad answer, up to :data:`MAX_ATTEMPTS` times); from a pipe or a file
+    (``printf 'handling-strategies\\n' | harsim-opt new``) each line answers the next
+    question, as typed on a terminal, and a bad answer ends the command (the lines after it
+    were meant for other questions). When the input ends (or there is none: ``<
+    /dev/null``, no stdin), the remaining questions take their defaults and the command
+    says so on stderr."""
+
+    def __init__(self, stdin):
+        self.stdin = stdin
+        self.tty = stdin is not None and _isatty(stdin)
+        self.ended = not self.tty and not _readable(stdin)
+        self.lines = 0  # lines read from a pipe
         self.defaulted: list[str] = []
 
-    def ask(self, given, question: str, default: str, what: str) -> str:
+    def _read(self, question: str, default: str) -> str | None:
+        """One answer (stripped; the default for an empty one), or None: no more input."""
+        if self.ended:
+            return None
+        prompt = f"{question} [{default}]: "
+        if self.tty:
+            try:
+                answer = input(prompt)
+            except EOFError:  # Ctrl-D: no more answers
+                print(file=sys.stderr)
+                self.ended = True
+                return None
+        else:
+            try:
+                answer = self.stdin.readline()
+            except (OSError, ValueError):  # unreadable or closed
+                answer = ""
+            if not answer:
+                self.ended = True
+                return None
+            self.lines += 1
+            print(f"{prompt}{answer.strip()}", file=sys.stderr)  # the transcript
+        return answer.strip() or default
+
+    def ask(self, given, question: str, default: str, flag: str, parse=None, *,
+            note: str | None = None, at_end: str | None = None):
+        """The answer to ``question``, parsed by ``parse`` (raising InputError; default:
+        the text itself): ``given`` (a flag's value; its errors name the flag), else the
+        user's answer (``default`` for an empty one), else, when the input has ended,
+        ``at_end`` (default ``default``; listed in :attr:`defaulted` as ``note``, default
+        ``FLAG = DEFAULT``, unless ``flag`` is empty)."""
+        parse = parse or (lambda text: text)
         if given is not None:
-            return given
-        if self.interactive:
-            answer = input(f"{question} [{default}]: ").strip()
-            return answer or default
-        self.defaulted.append(f"{what} = {default}")
-        return default
+            return parse(given)
+        for attempt in range(1, MAX_ATTEMPTS + 1):
+            answer = self._read(question, default)
+            if answer is None:
+                if flag:
+                    self.defaulted.append(note or f"{flag} = {default}")
+                return parse(default if at_end is None else at_end)
+            try:
+                return parse(answer)
+            except InputError as exc:
+                if self.tty and attempt < MAX_ATTEMPTS:
+                    print(f"{question} = {answer!r}: {exc.allowed}; please answer again",
+                          file=sys.stderr)
+                    continue
+                if self.tty:
+                    how = f" ({MAX_ATTEMPTS} answers refused{f'; or give {flag}' if flag else ''})"
+                else:
+                    how = f" (or give {flag})" if flag else ""
+                raise InputError(question, answer, exc.allowed + how,
+                                 source=None if self.tty else "stdin",
+                                 line=None if self.tty else self.lines) from None
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def explain_defaults(self) -> str | None:
+        """The stderr note on the answers that took their defaults, if any."""
+        if not self.defaulted:
+            return None
+        why = (f"the input ended after {self.lines} answer{'s' if self.lines != 1 else ''}"
+               if self.lines else "the input ended" if self.tty else "no terminal and no "
+               "answers on stdin")
+        return f"harsim-opt new: {why}: using the defaults " + ", ".join(self.defaulted)
 
 
-def _people(text: str) -> list[str] | None:
+def _isatty(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError, OSError):
+        return False
+
+
+def _readable(stream) -> bool:
+    """Whether answers can be read from ``stream`` (not None, not closed, not pytest's
+    captured stdin)."""
+    try:
+        return stream is not None and not stream.closed and stream.readable()
+    except (AttributeError, ValueError, OSError):
+        return False
+
+
+def _yes_no(field: str):
+    def parse(text: str) -> bool:
+        t = text.strip().lower()
+        if t not in ("y", "yes", "n", "no"):
+            raise InputError(field, text, "answer y or n")
+        return t.startswith("y")
+    return parse
+
+
+def _people(text: str, field: str = "--population") -> list[str] | None:
     from .people import parse_person
 
     if text.strip().lower() in ("", "default"):
         return None
     labels = [s.strip() for s in text.split(",") if s.strip()]
     if not labels:
-        raise InputError("--population", text, 'give people such as "female P5, male P95"')
-    return [parse_person(s, "--population").label for s in labels]
+        raise InputError(field, text, 'give people such as "female P5, male P95"')
+    return [parse_person(s, field).label for s in labels]
 
 
 def cmd_new(args: argparse.Namespace) -> int:
     """``harsim-opt new``: the guided study. Returns the exit status."""
     from .parse import parse_study
-    from .templates import DEFAULT_TASK, TASKS, parse_variable_option, render_study
+    from .templates import (
+        DEFAULT_TASK,
+        TASKS,
+        parse_variable_option,
+        parse_variable_spec,
+        render_study,
+    )
 
-    interactive = sys.stdin is not None and sys.stdin.isatty()
-    a = _Asker(interactive)
-    if interactive and args.task is None:
+    a = _Asker(sys.stdin)
+    if a.tty and args.task is None:
         print("What is the task?")
         for key, t in TASKS.items():
             print(f"  {key:22s} {t.question}")
-    task_key = a.ask(args.task, "task", DEFAULT_TASK, "--task").strip()
-    if task_key not in TASKS:
-        raise InputError("--task", task_key, f"must be one of {', '.join(TASKS)}")
+
+    def task_of(text: str) -> str:
+        key = text.strip()
+        if key not in TASKS:
+            raise InputError("--task", key, f"must be one of {', '.join(TASKS)}")
+        return key
+
+    task_key = a.ask(args.task, "task", DEFAULT_TASK, "--task", task_of)
     task = TASKS[task_key]
-    people = _people(a.ask(args.population,
-                           "who is the population (default, or e.g. \"female P5, male P95\")",
-                           "default", "--population"))
+    people = a.ask(args.population,
+                   "who is the population (default, or e.g. \"female P5, male P95\")",
+                   "default", "--population", _people)
     overrides = {}
     for text in args.variable or []:
         name, spec = parse_variable_option(text, task)
@@ -191,11 +298,11 @@ def cmd_new(args: argparse.Namespace) -> int:
         else:
             default = ",".join(v.values)
             prompt = f"{v.comment}: values"
-        answer = a.ask(None, prompt, default, f"--variable {v.name}") if interactive else None
-        if answer is None:
-            a.defaulted.append(f"--variable {v.name}={default}")
-            continue
-        overrides[v.name] = parse_variable_option(f"{v.name}={answer}", task)[1]
+        overrides[v.name] = a.ask(
+            None, prompt, default, f"--variable {v.name}",
+            lambda answer, v=v, prompt=prompt: parse_variable_spec(v, answer, prompt, answer,
+                                                                   flag=False),
+            note=f"--variable {v.name}={default}")
     name = args.name or (Path(args.out_study).stem if args.out_study
                          else task_key.replace("-", "_"))
     path = Path(args.out_study) if args.out_study else Path("studies") / f"{name}.toml"
@@ -205,23 +312,22 @@ def cmd_new(args: argparse.Namespace) -> int:
                         variables=overrides, method=args.method)
     study = parse_study(text, str(path), default_name=name)  # a template bug shows here
     if path.exists() and not args.force:
-        if interactive:
-            if a.ask(None, f"{path} exists; overwrite? (y/n)", "n", "").lower() != "y":
-                print("nothing written")
-                return EXIT_OK
-        else:
+        overwrite = a.ask(None, f"{path} exists; overwrite? (y/n)", "n", "",
+                          lambda t: None if not t else _yes_no("overwrite")(t), at_end="")
+        if overwrite is None:  # no answer: a script must say --force
             raise InputError("--out-study", str(path), "exists; use --force to overwrite it")
-    if a.defaulted:
-        print("harsim-opt new: no terminal: using the defaults "
-              + ", ".join(a.defaulted), file=sys.stderr)
+        if not overwrite:
+            print("nothing written")
+            return EXIT_OK
+    note = a.explain_defaults()
+    if note:
+        print(note, file=sys.stderr)
     from ..report.io import write_atomic
 
     write_atomic(path, text)
     if not args.quiet and not args.json:
         print(f"wrote {path}")
-    run = not args.no_run
-    if interactive and not args.no_run:
-        run = a.ask(None, "run it now? (y/n)", "y", "").lower().startswith("y")
+    run = not args.no_run and a.ask(None, "run it now? (y/n)", "y", "", _yes_no("run"))
     if not run:
         if not args.quiet and not args.json:
             print(f"run it with: harsim-opt run {path}")
