@@ -58,6 +58,7 @@ from .body import Skeleton, build_skeleton, ground, set_arm_elevation, set_joint
 from .body.skeleton import DOF_INDEX, LEVELS
 from .constants import GRAVITY
 from .errors import InputError, PostureWarning, distances_text
+from .lengths import implausible
 from .loads.model import PointLoad, Support
 from .names import SEGMENTS
 from .pressure import MODELS
@@ -123,6 +124,10 @@ def load_scenario(path: str | Path) -> Scenario:
 def parse_scenario(text: str, source: str = "<scenario>") -> Scenario:
     """Parse scenario TOML text; ``source`` names it in error messages."""
     data = read_toml(text, source)
+    if "study" in data or ("scenario" in data and "variables" in data):
+        found = ", ".join(f"[{k}]" for k in ("study", "scenario", "variables") if k in data)
+        raise InputError("file", source, f"this is a study file ({found}), not a scenario; "
+                                         f"use harsim-opt run {source}")
     r = _Reader(source, text)
     return dataclasses.replace(scenario_from_dict(data, r), source=source, text=text)
 
@@ -206,7 +211,10 @@ def _check_posture(r: _Reader, t: dict) -> None:
     for side in elev:
         r.number(elev, side, "posture.arm_elevation_deg")
     if "seat_height_m" in t:
-        r.number(t, "seat_height_m", "posture", positive=True)
+        problem = implausible(r.number(t, "seat_height_m", "posture", positive=True),
+                              "height")
+        if problem:
+            r.fail("posture.seat_height_m", t["seat_height_m"], problem)
     if "pelvis_tilt_deg" in t:
         r.number(t, "pelvis_tilt_deg", "posture")
     r.boolean(t, "ground", "posture", True)

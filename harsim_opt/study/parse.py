@@ -34,8 +34,9 @@ Layout (SI units; keys carry their unit where it is not obvious)::
     point = "grip_r"
     mass_kg = "2.5 * ${parts}"           # an expression of design variables
 
-    [variables.table_height]             # continuous: min, max (unit is a label)
-    min = 0.70
+    [variables.table_height]             # continuous: min, max (unit is a label; "m":
+                                         # a length, within +-5 m, e.g. not 70 for cm)
+    min = 0.60
     max = 1.20
     unit = "m"
     role = "work_surface_height"         # the report shows the published guidance band
@@ -100,6 +101,7 @@ from ..anthropometry import AGE_GROUPS, check_percentile, normalise_sex
 from ..constants import NIOSH_COMPRESSION_DESIGN
 from ..errors import InputError
 from ..evaluate import DISC_LEVELS
+from ..lengths import implausible
 from ..names import ARM_JOINTS, JOINTS, LEG_JOINTS, LEVELS
 from ..reader import Reader, read_text, read_toml, subject_from_table
 from .check import check_template
@@ -119,6 +121,8 @@ from .people import (
 TOP_KEYS = ("study", "population", "scenario", "variables", "objective", "constraint",
             "method", "reduced")
 STUDY_KEYS = ("name", "description")
+#: Top-level tables that make a file a scenario (``harsim-opt evaluate``), not a study.
+SCENARIO_KEYS = ("subject", "posture", "task")
 POPULATION_KEYS = ("sexes", "stature_percentiles", "mass_percentiles", "age_groups", "people",
                    "person")
 VARIABLE_KEYS = ("type", "min", "max", "unit", "label", "points", "step", "values", "value",
@@ -222,11 +226,14 @@ def load_study(path: str | Path) -> Study:
     return parse_study(read_text(path), str(path), default_name=path.stem)
 
 
-
-
 def parse_study(text: str, source: str = "<study>", *, default_name: str = "study") -> Study:
     """Parse study TOML text; ``source`` names it in error messages."""
     data = read_toml(text, source)
+    if "study" not in data and "scenario" not in data and any(
+            k in data for k in SCENARIO_KEYS):
+        found = ", ".join(f"[{k}]" for k in SCENARIO_KEYS if k in data)
+        raise InputError("file", source, f"this is a scenario file ({found}, no [study]), "
+                                         f"not a study; use harsim-opt evaluate {source}")
     r = _Reader(source, text)
     r.keys(data, TOP_KEYS, "")
     head = r.table(data, "study")
@@ -460,6 +467,11 @@ def _numeric(r: _Reader, name: str, kind: str, spec: Mapping, where: str,
     integer = kind == "integer"
     lo = r.number(spec, "min", where, integer=integer)
     hi = r.number(spec, "max", where, integer=integer)
+    if common["unit"] == "m":  # a length: typed in cm it would pass as a 70 m table
+        for key, x in (("min", lo), ("max", hi)):
+            problem = implausible(x, "position", "a length")
+            if problem:
+                r.fail(f"{where}.{key}", spec[key], problem)
     if not hi > lo:
         r.fail(f"{where}.max", spec["max"], f"must be greater than min = {spec['min']!r}")
     points = (r.number(spec, "points", where, integer=True, minimum=2)
