@@ -694,3 +694,29 @@ def test_new_on_a_terminal_end_of_input_takes_the_defaults(tmp_path, monkeypatch
     assert "input ended after" not in err and "the input ended: using the defaults" in err
     assert parse_study(study.read_text(), str(study)).names == (
         "seat_height", "table_height", "backrest_recline")
+
+
+def test_one_variable_search_refines_every_nearly_as_deep_basin():
+    """A pre-scan whose best point lies in the shallower of two basins: the deeper one,
+    within 5 % at its pre-scan point, is refined too and found (posture switches give
+    such objectives)."""
+    from harsim_opt.study.model import Method, Variable
+
+    def objective(x):  # basins at 0.67 (0.50) and 1.14 (0.52), a ridge between
+        return min(0.50 + 40 * (x - 0.67) ** 2, 0.52 + 2 * (x - 1.14) ** 2)
+
+    v = Variable("table_height", "continuous", 0.6, 1.2)
+    seen: list[float] = []
+
+    def values(designs):
+        seen.extend(d["table_height"] for d in designs)
+        return np.array([objective(d["table_height"]) for d in designs])
+
+    info: dict = {}
+    runner_module._optimise(values, lambda x: {"table_height": float(x[0])}, [v],
+                            Method(prescan=7), None, {}, info)
+    grid = np.linspace(0.6, 1.2, 7)
+    assert objective(grid[np.argmin([objective(x) for x in grid])]) > 0.52  # 1.1 m wins
+    assert len(info["brackets"]) == 2
+    assert min(seen, key=objective) == pytest.approx(0.67, abs=2e-3)
+    assert runner_module._basins(np.array([1.0, 0.5, 0.9, 0.6, 0.7, 0.51])) == [1, 5]

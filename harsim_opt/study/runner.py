@@ -14,7 +14,8 @@ Methods
     For every combination of the categorical variables: with one continuous variable,
     a coarse pre-scan of ``prescan`` evenly spaced points, then bounded Brent
     (:func:`scipy.optimize.minimize_scalar`, ``method='bounded'``, ``xatol`` a fraction
-    of the range) on the bracket around the best pre-scan point; with more variables,
+    of the range) on the bracket around the best pre-scan point and around each other
+    local minimum of the pre-scan within 5 % of it (at most three); with more variables,
     :func:`scipy.optimize.differential_evolution` (vectorised: a whole generation is one
     batch per person; integer variables by ``integrality``; seeded) or
     :func:`scipy.optimize.shgo`, then a bounded Nelder-Mead polish of the continuous
@@ -203,6 +204,25 @@ def _search(prob: _Problem, study, fixed: dict) -> dict:
     return info
 
 
+#: Pre-scan basins refined besides the best one: local minima within this fraction of the
+#: best value, at most :data:`_BASINS` in all. Postures switch with the design (a stoop
+#: below some table height), so the objective has several basins of nearly equal depth:
+#: the smallest woman's own best table lay at 0.67 m (0.555 MPa) or 1.14 m (0.561 MPa)
+#: depending on which pre-scan point came out lower.
+_BASIN_MARGIN = 0.05
+_BASINS = 3
+
+
+def _basins(f: np.ndarray) -> list[int]:
+    """Indices of the pre-scan's local minima worth refining, best first: the lowest, and
+    the others within :data:`_BASIN_MARGIN` of it."""
+    best = float(np.min(f))
+    pad = np.concatenate([[np.inf], f, [np.inf]])
+    minima = [i for i in range(len(f)) if pad[i + 1] <= pad[i] and pad[i + 1] <= pad[i + 2]]
+    keep = [i for i in minima if f[i] <= best + _BASIN_MARGIN * abs(best)]
+    return sorted(keep, key=lambda i: (f[i], i))[:_BASINS]
+
+
 def _optimise(values, design, nums, m, prob: _Problem, fixed: dict, info: dict) -> None:
     """The search of :func:`_search` (``values``: the penalised objective of designs),
     its algorithm and message put in ``info``."""
@@ -217,13 +237,15 @@ def _optimise(values, design, nums, m, prob: _Problem, fixed: dict, info: dict) 
             info.update(algorithm="pre-scan", message="every pre-scan point failed: no "
                                                       "search")
             return
-        i = int(np.argmin(f))
-        a, b = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
-        info["bracket"] = [float(a), float(b)]
-        res = optimize.minimize_scalar(lambda x: float(values([design([x])])[0]),
-                                       bounds=(a, b), method="bounded",
-                                       options={"xatol": m.xatol * v.span})
-        info["message"] = str(res.message)
+        info["brackets"], messages = [], []
+        for i in _basins(f):
+            a, b = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+            info["brackets"].append([float(a), float(b)])
+            res = optimize.minimize_scalar(lambda x: float(values([design([x])])[0]),
+                                           bounds=(a, b), method="bounded",
+                                           options={"xatol": m.xatol * v.span})
+            messages.append(str(res.message))
+        info["message"] = "; ".join(messages)
         return
     if len(nums) == 1 and nums[0].kind == "integer" and len(nums[0].grid()) <= _EXHAUSTIVE:
         info.update(algorithm="every value of the grid", message="exhaustive")
