@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .errors import InputError
 
 #: Plausible range of each kind of length, m (inclusive).
@@ -36,6 +38,11 @@ def _values(value) -> list[float] | None:
     except (TypeError, ValueError):
         return None
     return out if all(math.isfinite(v) for v in out) else None
+
+
+#: Out-of-range values at least this large (in the number given) are taken for
+#: centimetres typed where metres are expected (90 for 0.90 m); smaller ones are not.
+_CM_TYPO = 10.0
 
 
 def _inside(v: float, kind: str) -> bool:
@@ -62,11 +69,13 @@ def implausible(value, kind: str, noun: str | None = None, *,
         return None
     lo, hi = BOUNDS[kind]
     noun = noun or _NOUN[kind]
-    span = (f"within +-{hi:g} m" if lo == -hi else f"at most {hi:g} m" if lo == 0
-            else f"within [{lo:g}, {hi:g}] m")
-    if len(values) > 1 or isinstance(value, (list, tuple)) or hasattr(value, "shape"):
+    span = (f"within +-{hi:g} m" if lo == -hi else
+            (f"from 0 to {hi:g} m" if any(v < 0 for v in out) else f"at most {hi:g} m")
+            if lo == 0 else f"within [{lo:g}, {hi:g}] m")
+    if len(values) > 1 or isinstance(value, (list, tuple)) or np.ndim(value) > 0:
         span = f"{each} {span}"
-    if all(_inside(v / 100, kind) for v in out):
+    # a cm typo is a number of ten or more that reads plausibly in cm
+    if all(abs(v) >= _CM_TYPO and _inside(v / 100, kind) for v in out):
         cm = ", ".join(f"{v:g} cm is {round(v / 100, 6):g} m" for v in out)
         return f"must be {noun} in m (did you give cm? {cm}): {span}"
     return f"must be {noun} in m, {span} (a plausibility bound)"

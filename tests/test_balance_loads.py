@@ -69,3 +69,22 @@ def test_a_horizontal_push_moves_the_balance_point_by_its_moment(sk):
     assert "balance" in pred.active
     assert p.body_com[0, 0] < pose(sk, upright.q[None]).body_com[0, 0] - 0.05
     assert pred.balance_margin == pytest.approx(MARGIN, abs=1e-6)
+
+
+@pytest.mark.parametrize("moment", [[0.0, 30.0, 0.0], [20.0, 0.0, 0.0]])
+def test_a_pure_moment_moves_the_balance_point_by_moment_over_weight(sk, moment):
+    """A couple on the head: the floor's reaction must shift by M_y / W forward or by
+    -M_x / W sideways (moment balance about the floor), whatever the posture."""
+    load = PointLoad("head", [0.0, 0.0, 0.0], "vertex", moment=moment)
+    pred = predict_posture(sk, Task("standing"), loads=[load])
+    p = pose(sk, pred.q[None])
+    W = sk.mass.sum() * GRAVITY
+    shift = np.array([moment[1], -moment[0]]) / W
+    np.testing.assert_allclose(pred.centre_of_mass[:2], p.body_com[0, :2] + shift, atol=1e-9)
+
+
+def test_loads_that_lift_the_body_drop_the_balance_with_a_note(sk):
+    lift = PointLoad("head", [0.0, 0.0, 0.97 * sk.mass.sum() * GRAVITY], "vertex")
+    pred = predict_posture(sk, Task("standing"), loads=[lift])
+    assert "balance" not in pred.active
+    assert any("no balance constraint" in n for n in pred.notes)

@@ -282,6 +282,10 @@ def test_implausible_lengths_without_a_cm_reading_get_the_bound_only():
     assert BOUNDS == {"height": (0.0, 2.5), "size": (0.0, 3.0), "position": (-5.0, 5.0)}
     assert implausible(2.5, "height") is None and implausible(-5, "position") is None
     assert implausible(3.0, "size") is None and implausible(3.01, "size") is not None
+    # a small excess is not a cm typo (3 m is not "3 cm"); a negative height names 0
+    assert "did you give cm" not in implausible(3.0, "height")
+    assert "from 0 to 2.5 m" in implausible(-0.1, "height")
+    assert "each coordinate" not in implausible(np.float64(3.0), "height")
     # only the coordinates out of range are read in cm
     text = implausible([0.35, 0.12, 96], "position")
     assert "96 cm is 0.96 m" in text and "0.35 cm" not in text

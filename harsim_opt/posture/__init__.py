@@ -3,9 +3,10 @@ strategies, and motion by interpolation between key postures.
 
 Public API::
 
-    predict_posture(skeleton, task, workplace, *, strategy=None, start=None, settings=None)
+    predict_posture(skeleton, task, workplace, *, strategy=None, start=None, settings=None,
+                    loads=())             # loads: PointLoads the body carries (balance)
         -> PosturePrediction              # q, feasible, distances, active limits, supports, loads
-    PosturePredictor(skeleton, workplace).solve(task, workplace, start=previous)   # sweeps
+    PosturePredictor(skeleton, workplace).solve(task, workplace, start=previous, loads=())
     build_qp(skeleton, task, workplace, ...) -> QPProblem   # one QP, unsolved (terms, OSQP form)
     interpolate_motion(keys, n_frames, order=5) -> (n_frames, N_DOF)
     Motion.from_keys(keys, n_frames, order=5, duration=..., dynamic=False)

@@ -8,15 +8,18 @@ mapped by ``S``) and solves one QP (:mod:`.qp`) for the step ``dz``:
   resting point on its surface patch, m); a free hand on its thigh (one-handed
   strategies); the discomfort ``½ Σ C_j (z_j - zref_j)²``
   (weights per joint group, :data:`DEFAULT_WEIGHTS`, per rad²; base translations per m²
-  about the foot or seat placement); a step damping ``½ Σ μ_j dz_j²``;
+  about the foot or seat placement); a step damping ``½ Σ μ_j dz_j²``; and soft terms that
+  stay costs in every form (:data:`.problem.SOFT_COSTS`: the gaze of ``look_at``,
+  :mod:`.gaze`);
 * bounds: ranges of motion mapped to ``z`` (:mod:`.reduced`), strategy bounds, and a
   largest step (a safety net, normally inactive);
 * equalities: the feet placed flat on the floor (standing; :data:`.resolve.FOOT_POINTS`);
 * inequalities: the hamstrings' knee-dependent hip flexion limit per leg,
   ``A S dz <= b - A q`` (:func:`harsim_opt.body.coupled_limits`, exact: linear in ``q``);
-  balance (the horizontal projection of the centre of mass of body and
-  held object inside the support polygon — the convex hull of heel and toe points and of
-  points resting on bearing surfaces — shrunk by a margin); optional rests above their
+  balance (the balance point — the centre of mass of body and held object, moved by
+  the scenario's loads, where the floor's vertical reaction must act — inside the
+  support polygon, the convex hull of heel and toe points and of points resting on
+  bearing surfaces, shrunk by a margin); optional rests above their
   surface's plane; non-penetration of hand, forearm, thigh, knee (and, for held objects,
   shank) points into obstacles, ``d + nᵀ J dz >= tissue`` with ``d, n`` the obstacle
   primitive's signed distance and normal (a conservative linearisation: these signed

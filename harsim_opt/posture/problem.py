@@ -36,6 +36,9 @@ ISCHIA_FROM_BACKREST = 0.13
 
 #: The elastic form's slack groups (:mod:`.qp`), one per kind of softened constraint block.
 SLACK_GROUPS = ("feet", "balance", "rest", "penetration", "hamstrings")
+#: Below this fraction of the body's weight left on the floor (the loads lift the rest)
+#: the balance point is not constrained (:meth:`TaskProblem._carried_weight`).
+LIFTED = 0.05
 #: Soft cost terms: part of the objective in every form (never exact equalities), without
 #: multiplier shifts, not task errors (they do not decide convergence or feasibility).
 SOFT_COSTS = ("gaze",)
@@ -55,7 +58,7 @@ class IterateState:
     points: np.ndarray  # (K, 3)
     J: np.ndarray  # (K, 6, n)
     com_body: np.ndarray
-    com: np.ndarray  # with the held object
+    com: np.ndarray  # the balance point (held object and loads included)
     J_com: np.ndarray  # (3, n)
     kin: KinState
     J_lin_dof: np.ndarray  # (K, 3, N_DOF)
@@ -91,6 +94,7 @@ class TaskProblem:
         self.dep = (self.on @ nz) > 0  # (K, n)
         self.dep_com = nz[self.kin.moves_segment.any(axis=1)].any(axis=0)
         self._support()
+        self._carried_weight()
         self._limits()
         self._place()
         self._feet_rows()
@@ -331,6 +335,24 @@ class TaskProblem:
         com, J_com = self._balance_point(com_body, J_com, self._carried(world, J))
         return IterateState(q, frames, world, J, com_body, com, J_com, ks, lin, J_com_dof)
 
+    def _carried_weight(self):
+        """The floor's vertical reaction ``R`` (N) the balance point is weighted by: the
+        body's weight less the vertical components of what it carries (constant: the
+        loads are fixed in world axes). Where the loads take most of the weight off
+        (``R`` under :data:`LIFTED` of the weight) the balance point means nothing and
+        the balance block is dropped, with a note."""
+        W = self.kin.M * GRAVITY
+        forces = [f for _, _, f, _ in self._carried(np.zeros((self.K, 3)),
+                                                    np.zeros((self.K, 3, self.rmap.n)))]
+        self.weight = W
+        self.reaction = W - sum(f[2] for f in forces)
+        self.lifted = self.reaction < LIFTED * W
+        if self.lifted:
+            self.poly_capacity = 0
+            self.res = replace(self.res, notes=self.res.notes + (
+                f"no balance constraint: the loads carry {100 * (1 - self.reaction / W):.0f} % "
+                "of the body's weight",))
+
     def _carried(self, world: np.ndarray, J: np.ndarray):
         """What the body carries besides its weight, as (point m, its Jacobian, force N,
         moment N·m): a held object's weight at its centre of mass (which moves with the
@@ -351,10 +373,11 @@ class TaskProblem:
         centre of mass when everything carried is a weight (``x = (M g c + Σ m g p) / R``
         with ``R`` the total weight); a horizontal force ``F`` at height ``z`` moves it by
         ``F z / R``, a moment ``M_y`` by ``M_y / R`` (``-M_x / R`` in y). Its height is the
-        weight-averaged height. Unchanged if the loads lift the body (``R <= 0``)."""
-        W = self.kin.M * GRAVITY
-        R = W - sum(f[2] for _, _, f, _ in carried)
-        if not carried or R <= 0.0:
+        weight-averaged height. The horizontal reactions are taken at floor level (a
+        bearing seat's included, as in the evaluator's centre of pressure). Unchanged
+        where the loads lift the body (:meth:`_carried_weight`)."""
+        W, R = self.weight, self.reaction
+        if not carried or self.lifted:
             return com, J_com
         num, J_num = W * com, W * J_com
         for p, Jp, f, m in carried:
@@ -710,9 +733,8 @@ class TaskProblem:
         f = np.zeros(3)
         f[:2] = yb @ st.balance_normals  # the balance rows' force at the balance point
         carried = [f_ for _, _, f_, _ in self._carried(st.points, st.J)]
-        W = self.kin.M * GRAVITY
-        R = W - sum(c[2] for c in carried)
-        if not carried or R <= 0.0:
+        W, R = self.weight, self.reaction
+        if not carried:
             return f
         shares = [np.array([-c[2] * f[0], -c[2] * f[1], c[0] * f[0] + c[1] * f[1]]) / R
                   for c in carried]

@@ -68,7 +68,7 @@ class ResolvedTask:
     placement: tuple[float, float, float] | np.ndarray
     notes: tuple[str, ...]
     look_at: np.ndarray | None = None  # (3,) world point the eyes look at, m
-    #: the scenario's loads on the body: (point, force N, moment N·m, world axes)
+    #: the scenario's loads on the body: (point, force N, moment N·m), world axes
     loads: tuple[tuple[BodyPoint, np.ndarray, np.ndarray], ...] = ()
 
 
@@ -97,9 +97,10 @@ def resolve_task(sk: Skeleton, task: Task, wp: Workplace, strategy,
         raise InputError("task.neutral", neutral, f"must be one of {', '.join(sk.neutral)}")
     seat = _seat(task, wp)
     feet, placement = _feet(sk, task.feet) if task.feet is not None else ([], (0.0, 0.0, 0.0))
+    look_at = _look_at(task, wp, targets, notes)
     return ResolvedTask(task.stance, neutral, tuple(targets), tuple(rests), tuple(thigh_hands),
                         tuple(feet), hold, tuple(wp.obstacles()), strat, seat, placement,
-                        tuple(notes), _look_at(task, wp, targets),
+                        tuple(notes), look_at,
                         tuple(_load(sk, ld) for ld in loads))
 
 
@@ -112,13 +113,18 @@ def _load(sk: Skeleton, load: PointLoad) -> tuple[BodyPoint, np.ndarray, np.ndar
     return bp, load.force, load.moment
 
 
-def _look_at(task: Task, wp: Workplace, targets: list[ResolvedTarget]) -> np.ndarray | None:
+def _look_at(task: Task, wp: Workplace, targets: list[ResolvedTarget],
+             notes: list[str]) -> np.ndarray | None:
     """The world point (m) the eyes look at: the midpoint of the (remaining) hand
-    targets, a workplace point or the task's own; None without ``look_at``."""
+    targets, a workplace point or the task's own; None without ``look_at`` (and, with a
+    note, for ``"hands"`` when no target is left)."""
     if task.look_at is None:
         return None
-    if task.look_at == "hands":  # none left: a one-handed strategy dropped them
-        return np.mean([t.position for t in targets], axis=0) if targets else None
+    if task.look_at == "hands":
+        if not targets:
+            notes.append('look_at = "hands" without hand targets: no gaze term')
+            return None
+        return np.mean([t.position for t in targets], axis=0)
     if isinstance(task.look_at, str):
         return np.asarray(wp.point(task.look_at), float)
     return np.asarray(task.look_at, float)

@@ -18,6 +18,7 @@ import pandas as pd
 
 from ..constants import NEAR_BEST
 from ..names import LEVELS
+from ..study.model import ordinal
 from . import guidance
 from .page import Heading, Paragraph, Table, build_page
 
@@ -109,7 +110,7 @@ def _common_against_own(objective) -> str:
     """Why the best single design differs from the people's own bests."""
     what = {"worst": "the highest peak IDP of anyone",
             "mean": "the population's mean peak IDP"}.get(
-        objective.aggregate, f"the {objective.percentile or 0:g}th percentile of the "
+        objective.aggregate, f"the {ordinal(objective.percentile or 0)} percentile of the "
                              "people's peak IDP")
     return (f"Why these differ: the best single design keeps {what} as low as one fixed "
             "design can; each person's own best gives that person a peak IDP no higher than "

@@ -26,6 +26,15 @@ REDUCED_PRESCAN = 5
 REDUCED_XATOL = 0.01
 
 
+
+def ordinal(x: float) -> str:
+    """``1st``, ``2nd``, ``3rd``, ``11th``, ``22nd``, ``90th``, ``97.5th``."""
+    n = int(x)
+    if n != x or 10 <= n % 100 <= 20:
+        return f"{x:g}th"
+    suffix = {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
+
 @dataclass(frozen=True)
 class Variable:
     """A design variable.
@@ -124,7 +133,7 @@ class Objective:
         where = ("all disc levels" if tuple(self.levels) == tuple(DISC_LEVELS)
                  else ", ".join(self.levels))
         how = {"worst": "the worst person", "mean": "the population mean"}.get(
-            self.aggregate, f"the {self.percentile or 0:g}th percentile of the population")
+            self.aggregate, f"the {ordinal(self.percentile or 0)} percentile of the population")
         return f"peak intradiscal pressure over {where}, for {how}"
 
 

@@ -67,7 +67,8 @@ FIXED_COLUMNS = ("case_id", "source") + PERSON_COLUMNS + OUTCOME_COLUMNS + LEVEL
 #: physics, data or posture prediction that changes results, so that runs recompute rows
 #: reused by case id from earlier runs instead of mixing old and new results.
 #: 5: the physiological model's abdominal wall; 6: the damping after a failed exact QP;
-#: 7: every arm load on T1-T3 (the cervical levels' loads change).
+#: 7: every arm load on T1-T3 (the cervical levels' loads change), the scenario's loads
+#: in the predicted balance, the supported strategy's free hand a push.
 MODEL_VERSION = "7"
 
 _ROM_WARNING = re.compile(r"^(.+?) = \S+ deg is past its limit")
@@ -106,8 +107,12 @@ def readable_warning(text: str) -> str:
     runs (kept and reused by case id) in the words of newer ones (``grip_l 1.0 cm``)."""
     def words(m):
         found = m.group(1)
-        return "remaining target distance " + (
-            "none" if found == "none" else distances_text(ast.literal_eval(found)))
+        if found == "none":
+            return "remaining target distance none"
+        try:
+            return "remaining target distance " + distances_text(ast.literal_eval(found))
+        except (ValueError, SyntaxError):  # not a plain dict (nan, inf): kept as written
+            return m.group(0)
     return _OLD_DISTANCES.sub(words, text)
 
 
