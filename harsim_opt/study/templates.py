@@ -173,9 +173,9 @@ kind = "balance"
 """,
     """
 # How: one variable, so a pre-scan every 5 cm and then bounded Brent (scipy) in the best
-# bracket; every person's own best height is searched too. The objective has several
-# basins (the posture changes with the table): a coarser pre-scan (7 points) left the
-# small man in a worse one (0.91 m, 0.70 MPa instead of 0.72 m, 0.64 MPa).
+# bracket and in every other pre-scan basin within 5 % of it; every person's own best
+# height is searched too. The objective has several basins (the posture changes with the
+# table, and the report warns where it jumps next to a best).
 [method]
 kind = "optimize"
 seed = 1
