@@ -236,9 +236,9 @@ _SUPPORT = TaskTemplate(
     "height, the left forearm resting on a support pad. Where should the pad be (distance "
     "in front of the feet and height) to unload the spine?",
     (VariableTemplate("support_x", "distance of the pad's front edge in front of the heels",
-                      "m", (0.20, 0.60), dimension="position"),
+                      "m", (0.20, 0.70), dimension="position"),
      VariableTemplate("support_height", "height of the pad's top above the floor", "m",
-                      (0.80, 1.20), dimension="height")),
+                      (0.80, 1.30), dimension="height")),
     """
 # The workplace: a small pad (a shelf board 20 x 30 cm) for the left forearm.
 [scenario.workplace.pad]
