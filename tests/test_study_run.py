@@ -562,7 +562,7 @@ def test_new_asks_on_a_terminal(tmp_path, monkeypatch, capsys):
     s = parse_study(study.read_text(), str(study))
     assert [p.label for p in s.population] == ["female P50"]
     assert (s.variable("support_x").lower, s.variable("support_x").upper) == (0.3, 0.5)
-    assert (s.variable("support_height").lower, s.variable("support_height").upper) == (0.8, 1.2)
+    assert (s.variable("support_height").lower, s.variable("support_height").upper) == (0.8, 1.3)
     assert "no terminal" not in capsys.readouterr().err
 
 
@@ -618,7 +618,7 @@ def test_new_reads_piped_answers_line_by_line(tmp_path):
     s = parse_study(study.read_text(), str(study))
     assert [x.label for x in s.population] == ["female P50", "male P95"]
     assert (s.variable("support_x").lower, s.variable("support_x").upper) == (0.3, 0.5)
-    assert (s.variable("support_height").lower, s.variable("support_height").upper) == (0.8, 1.2)
+    assert (s.variable("support_height").lower, s.variable("support_height").upper) == (0.8, 1.3)
     assert "using the defaults" not in p.stderr  # every question answered (empty: default)
 
 
