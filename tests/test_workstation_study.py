@@ -33,3 +33,27 @@ def test_best_height_rises_with_stature(tmp_path, capsys):
     step = result.study.method.xatol * v.span
     assert all(v.lower + step < h < v.upper - step for h in heights)  # none on a bound
     assert all(a <= b + 1e-9 for a, b in itertools.pairwise(heights))
+
+
+def test_the_tallest_man_is_not_left_stooping_by_the_seeded_start():
+    """At a 0.78 m table the seeded cold start converges to a stoop (merit about 0.59,
+    peak IDP 1.5 MPa); the hanging-arm start finds the straight-arm posture the
+    prediction's own objective prefers (merit about 0.12, 2-3 mm from the grips with the
+    fingertips on the top). The prediction keeps that one, so the example's objective
+    has no cliff there."""
+    import dataclasses
+
+    from harsim_opt.scenario import evaluate_scenario, scenario_from_dict
+    from harsim_opt.study.engine import skeleton_of
+
+    study = load_study(STUDY)
+    man = next(p for p in study.population if p.label == "male P95")
+    sk = skeleton_of(man)
+    data = study.fill({"table_height": 0.78}, man, man.references())
+    subject = {"sex": man.sex, "stature_m": man.stature_m, "mass_kg": man.mass_kg,
+               "age_group": man.age_group}
+    scenario = dataclasses.replace(scenario_from_dict({**data, "subject": subject}),
+                                   subject=sk.subject)
+    ev, _ = evaluate_scenario(scenario, sk)
+    assert ev.idp[0].max() < 1.0e6
+    assert max(ev.prediction["target_distance"].values()) < 5e-3

@@ -148,14 +148,21 @@ worse local solution (elbows bent 36-41 deg, trunk flexed: discomfort 0.5-0.6 ag
 0.14-0.18 with straight arms, peak IDP 1.2-1.5 against 0.66 MPa) where the watchdog
 cycles with period 3 (λ 0.2 -> 0.8 -> 0.4, steps 0.07-0.14 rad, fingertips dipping
 2-7 mm into the top) until ``max_iterations``, landing in a different phase for tables
-2 mm apart: the study objective jumped from 0.665 to 1.28 MPa. So a cold prediction that
-does not converge is repeated from the placed neutral with hanging arms, and in that run
-a large step (at least ``shift_step``) that raises the merit is undone and ``λ`` raised,
-so the merit only falls and no cycle forms; the prediction with the lower
-:attr:`PosturePrediction.merit` (its own objective) is kept, with a note. Rejecting such
-steps in every run instead made one stoop lift of the handling-strategies example miss
-its target by more than 2 cm and cost 4 iterations per cold table task, so the first run
-is as before.
+2 mm apart: the study objective jumped from 0.665 to 1.28 MPa. Since the scenario's loads
+joined the balance (session 6) the seeded start converges into that worse solution
+instead (merit 0.52-0.76 against 0.12-0.16 at tables of 0.74-0.796 m), so converging is
+no sign of having found the right one. Every cold prediction is therefore also run from
+the placed neutral with hanging arms, and in that run a large step (at least
+``shift_step``) that raises the merit is undone and ``λ`` raised, so the merit only falls
+and no cycle forms. Of the two, the one with the lower :attr:`PosturePrediction.merit`
+(its own objective) is kept, with a note when it is the second, unless it misses a target
+by more than ``Settings.choice_tolerance`` (5 mm) and the other does not: a weighted
+compromise lowers its merit by missing. At the P95 man's 0.76-0.79 m tables the
+hanging-arm start misses the grips by 2-3 mm with the fingertips on the top (merit 0.12
+against 0.59-0.68, peak IDP 0.7-0.8 against 1.4-1.6 MPa).
+Rejecting such steps in every run instead made one stoop lift of the handling-strategies
+example miss its target by more than 2 cm and cost 4 iterations per cold table task, so
+the first run is as before.
 
 Layout: :mod:`.settings` (:class:`Settings`, :data:`DEFAULT_WEIGHTS`), :mod:`.resolve`
 (a task's body points and world positions), :mod:`.problem` (the QP terms and constraint
@@ -321,17 +328,18 @@ class PosturePredictor:
         starting from ``start`` (a posture ``(N_DOF,)`` or a previous
         :class:`PosturePrediction`; default: the placed neutral, arms seeded), with the
         body also carrying ``loads`` (:class:`~harsim_opt.loads.PointLoad`, which move
-        the point the balance keeps inside the support polygon). A cold
-        prediction that does not converge is repeated from the unseeded neutral with
-        merit-raising steps rejected, and the one with the lower
-        :attr:`PosturePrediction.merit` is kept (module docstring, "Restart")."""
+        the point the balance keeps inside the support polygon). A cold prediction
+        is run again from the unseeded neutral with merit-raising steps rejected, and the
+        one with the lower :attr:`PosturePrediction.merit` is kept unless it misses a target
+        by more than ``Settings.choice_tolerance`` (module docstring, "Restart")."""
         t0 = time.perf_counter()
         pred = self._solve(task, workplace, start, strategy, loads, seed=True)
-        if start is None and self.settings.seed_arms and not pred.converged:
+        if start is None and self.settings.seed_arms:
             other = self._solve(task, workplace, None, strategy, loads, seed=False)
-            if other.merit < pred.merit:
+            if _choice(other, self.settings) < _choice(pred, self.settings):
+                why = "converged higher" if pred.converged else "did not converge"
                 pred = replace(other, notes=other.notes + (
-                    f"restarted with hanging arms: the seeded start did not converge "
+                    f"started again with hanging arms: the seeded start {why} "
                     f"(merit {pred.merit:.4g}, here {other.merit:.4g})",))
         return replace(pred, solve_time=time.perf_counter() - t0)
 
@@ -544,6 +552,13 @@ class _Iterate:
             self.status = "converged"
         else:  # the merits before and after a shift update are not comparable: a small
             self._watchdog(comparable=not self.shifted)  # step near the solution is kept
+
+
+def _choice(pred: PosturePrediction, s: Settings) -> tuple[bool, float]:
+    """Sort key of the two cold predictions: one that misses a target by more than
+    :attr:`Settings.choice_tolerance` last, then the lower merit."""
+    miss = max(pred.target_distance.values(), default=0.0)
+    return miss > s.choice_tolerance, pred.merit
 
 
 def _worse(merit_new: float, merit: float) -> bool:

@@ -43,6 +43,7 @@ class Settings:
     target_tolerance: float = 1e-3  # m: a target closer than this is reached
     angle_tolerance: float = np.radians(1.0)  # rad: an orientation target is reached
     rest_tolerance: float = 1e-3  # m: a rest (and the feet) is met
+    choice_tolerance: float = 5e-3  # m: of two cold starts, the one missing more is last
     constraint_tolerance: float = 1e-6  # m, rad: a bound or inequality counts as active
     # task weights (relative to the discomfort weights, which are of order 1 per rad²)
     target_weight: float = 300.0  # per m²
