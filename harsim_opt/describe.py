@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .anthropometry import Subject
+from .anthropometry import Subject, dimensions
 from .body import build_skeleton, landmark, pose
 from .names import SEGMENTS
 
@@ -32,11 +32,12 @@ def describe_subject(subject: Subject) -> dict:
             "vertex": height(standing, "vertex"),
             "acromion": height(standing, "acromion_l"),
             "shoulder_joint": height(standing, "shoulder_l"),
-            "elbow": height(standing, "elbow_l"),
+            "elbow_joint": height(standing, "elbow_l"),  # the model's joint centre
             "knee": height(standing, "knee_l"),
             "centre_of_mass": float(standing.body_com[0, 2]),
         },
         "sitting_height_m": height(sitting, "vertex") - seat,  # erect, as measured
+        "elbow_height_m": float(dimensions(subject).elbow_height),
         "segments": [
             {"name": name, "length_m": float(lengths[i]), "mass_kg": float(sk.mass[i])}
             for i, name in enumerate(SEGMENTS)
@@ -53,6 +54,8 @@ def format_subject(info: dict) -> str:
         lines.append(f"  {k.replace('_', ' '):<16} {v * 100:7.1f}")
     lines.append(f"  {'sitting height':<16} {info['sitting_height_m'] * 100:7.1f}  "
                  "(seat to vertex)")
+    lines.append("  (the work-surface guidance of study reports uses the anthropometric "
+                 f"elbow height, {info['elbow_height_m'] * 100:.1f} cm)")
     lines += ["", f"  {'segment':<12} {'length (cm)':>11} {'mass (kg)':>10}"]
     for s in info["segments"]:
         lines.append(f"  {s['name']:<12} {s['length_m'] * 100:11.1f} {s['mass_kg']:10.3f}")

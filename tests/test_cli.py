@@ -40,6 +40,11 @@ def test_subject_text_and_json(capsys):
     assert len(info["segments"]) >= 38
     assert {"name", "length_m", "mass_kg"} <= set(info["segments"][0])
     assert abs(sum(s["mass_kg"] for s in info["segments"]) - info["mass_kg"]) < 1e-9
+    # the elbow height study reports use (anthropometric) beside the model's joint centre
+    from harsim_opt.study import Person
+    man = Person.from_percentiles("male", 95, 50, "40-49")
+    assert info["elbow_height_m"] == pytest.approx(man.references()["person.elbow_height"])
+    assert 0.9 < info["standing_heights_m"]["elbow_joint"] / info["elbow_height_m"] < 1.1
 
 
 @pytest.mark.parametrize("argv,needle", [
