@@ -51,6 +51,17 @@ def _local(R, v):
     return np.einsum("nij,nj->ni", R, v)
 
 
+def _assert_level_loads(ev, k, axes, force, moment):
+    """Level ``k``'s reported loads equal the world ``force`` and ``moment`` (about its
+    lower node) in its local axes, compression positive, to 1e-9 relative."""
+    f, m = _local(axes[:, k], force), _local(axes[:, k], moment)
+    f[:, 0] *= -1  # compression positive
+    got = ev.loads[:, k]
+    scale = np.abs(force).max() + np.abs(moment).max()
+    assert np.max(np.abs(got[:, :3] - f)) < 1e-9 * scale
+    assert np.max(np.abs(got[:, 3:] - m)) < 1e-9 * scale
+
+
 def test_internal_forces_equal_statics_sum():
     """Without supports on the trunk, every level below the arms' transfer nodes carries
     exactly the resultant of all upper-body loads, moments about the level."""
@@ -76,12 +87,7 @@ def test_internal_forces_equal_statics_sum():
             point = p.frames[:, seg, :3, :3] @ ld.point + p.frames[:, seg, :3, 3]
             force = force + ld.force
             moment = moment + np.cross(point - about, ld.force) + ld.moment
-        f, m = _local(axes[:, k], force), _local(axes[:, k], moment)
-        f[:, 0] *= -1  # compression positive
-        got = ev.loads[:, k]
-        scale = np.abs(force).max() + np.abs(moment).max()
-        assert np.max(np.abs(got[:, :3] - f)) < 1e-9 * scale
-        assert np.max(np.abs(got[:, 3:] - m)) < 1e-9 * scale
+        _assert_level_loads(ev, k, axes, force, moment)
 
 
 @pytest.mark.parametrize("hand_force", [[0.0, 0.0, -98.1], [30.0, -10.0, 150.0]])
@@ -121,12 +127,7 @@ def test_arm_loads_enter_the_spine_at_t1_t3_only(hand_force):
             arm_moment = arm_moment + np.cross(lever, hand_force)
         force = force + third / 3 * arm_force
         moment = moment + third / 3 * arm_moment
-        f, m = _local(axes[:, k], force), _local(axes[:, k], moment)
-        f[:, 0] *= -1  # compression positive
-        got = ev.loads[:, k]
-        scale = np.abs(force).max() + np.abs(moment).max()
-        assert np.max(np.abs(got[:, :3] - f)) < 1e-9 * scale
-        assert np.max(np.abs(got[:, 3:] - m)) < 1e-9 * scale
+        _assert_level_loads(ev, k, axes, force, moment)
     # none of the hand loads at C7/T1: only the head and neck, under 8 kg
     assert np.all(ev.loads[:, c7t1, 0] < 9.81 * 8.0)
 
