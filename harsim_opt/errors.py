@@ -37,6 +37,22 @@ class InputError(HarsimError, ValueError):
         return f"{where}{self.field} = {self.value!r}: {self.allowed}"
 
 
+class TOMLSyntaxError(InputError):
+    """A line of a study or scenario file that is not TOML: ``value`` is the line's text,
+    ``allowed`` says in plain words what TOML expects there."""
+
+    def __init__(self, problem: str, text: str, allowed: str, *, source: str | None = None,
+                 line: int | None = None):
+        self.problem = problem
+        super().__init__("TOML", text, allowed, source=source, line=line)
+
+    def _message(self) -> str:
+        where = f"{self.source}" if self.source else "TOML"
+        where += f", line {self.line}" if self.line else ", at the end of the file"
+        what = f"`{self.value}` is not" if self.value else "not"
+        return f"{where}: {what} valid TOML ({self.problem}): {self.allowed}"
+
+
 class StructureError(HarsimError):
     """The structure cannot carry its loads (no clamp, a mechanism, a singular system)."""
 

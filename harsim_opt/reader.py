@@ -15,7 +15,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from .anthropometry import Subject
-from .errors import InputError
+from .errors import InputError, TOMLSyntaxError
 from .locate import KeyLocator
 
 #: Keys of a scenario's ``[subject]`` and of a study's ``[[population.person]]``.
@@ -32,15 +32,42 @@ def read_text(path: Path) -> str:
                          ) from None
 
 
+#: tomllib's syntax messages (their start) in plain words: what TOML expects instead.
+_TOML_HINTS = (
+    ("Invalid value", 'text goes in double quotes (sex = "male"), true and false in lower '
+                      "case, numbers with a decimal point (1.2)"),
+    ("Illegal character '\\n'", "a text is not closed on its line: end it with its quote"),
+    ("Unterminated string", "a text is not closed: end it with its quotes"),
+    ("Expected \"'\"", "a text is not closed: end it with its quote"),
+    ("Cannot overwrite a value", "a key is given twice"),
+    ("Cannot declare", "a [table] is given twice"),
+    ("Expected newline or end of document", "one key = value a line, and numbers written "
+                                            "like 1.2 (not 1,2, 1. or 01)"),
+    ("Expected '=' after a key", "each line is key = value, a [table] or a # comment"),
+    ("Unclosed array", "a list's [ is not closed with ]"),
+    ("Unclosed inline table", "a { table } must close on the line it opens"),
+    ("Expected ']'", "a [table] name is not closed with ]"),
+    ("Unescaped '\\'", "a backslash in double quotes starts an escape: write \\\\ or put "
+                        "the text in single quotes"),
+)
+
+
 def read_toml(text: str, source: str) -> dict:
-    """Parse TOML text; a syntax error becomes an InputError naming the file and line."""
+    """Parse TOML text; a syntax error becomes a :class:`TOMLSyntaxError` naming the file,
+    the line and its text, and what TOML expects there."""
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        match = re.search(r"\(at line (\d+)", str(exc))
-        line = getattr(exc, "lineno", None) or (int(match.group(1)) if match else None)
-        raise InputError("TOML", str(exc).split(" (at")[0], "must be valid TOML",
-                         source=source, line=line) from None
+        message = str(exc)
+        match = re.search(r"\(at line (\d+)", message)
+        line = int(match.group(1)) if match else None
+        problem = message.split(" (at")[0]
+        hint = next((h for start, h in _TOML_HINTS if problem.startswith(start)),
+                    "see https://toml.io for the file format")
+        lines = text.splitlines()
+        shown = lines[line - 1].strip() if line and line <= len(lines) else ""
+        raise TOMLSyntaxError(problem[0].lower() + problem[1:], shown, hint, source=source,
+                              line=line) from None
 
 
 class Reader:

@@ -329,6 +329,9 @@ BAD = [
      "method.points", 25, "must be <= 20000"),
     ("reduced run not reduced", GOOD + "[reduced]\npoints = 20000\n",
      "reduced.points", 27, "must be <= 20"),
+    ("reduced run of someone else", GOOD + '[reduced]\npeople = ["male P50"]\n',
+     "reduced.people", 27, "is not a person of the population; the quick run checks the "
+                           "study's own people: female P5, male P95"),
     ("person label not text", GOOD.replace('people = ["female P5", "male P95"]',
                                            '[[population.person]]\nsex = "male"\n'
                                            'stature_percentile = 50\nlabel = 5'),
@@ -424,6 +427,24 @@ def test_toml_syntax_error_has_line(tmp_path):
     with pytest.raises(InputError) as info:
         load_study(path)
     assert info.value.line == 19 and info.value.field == "TOML"
+    assert info.value.value == "min = = 0.6"
+
+
+@pytest.mark.parametrize("old, new, line, hint", [
+    ('unit = "m"', "unit = m", 21, "text goes in double quotes"),
+    ("max = 1.3", "max = 1,3", 20, "not 1,2"),
+    ("max = 1.3", "max = 1.3\nmax = 1.4", 21, "a key is given twice"),
+    ('unit = "m"', 'unit = "m', 21, "a text is not closed"),
+    ("[method]", "[method", 23, "a [table] name is not closed"),
+])
+def test_toml_syntax_errors_in_plain_words(tmp_path, old, new, line, hint):
+    """A typing slip is named by its line's text and said in words an ergonomist reads."""
+    text = GOOD.replace(old, new)
+    with pytest.raises(InputError) as info:
+        load_study(write(tmp_path, text))
+    msg = str(info.value)
+    assert f"line {line}: `{text.splitlines()[line - 1]}` is not valid TOML" in msg
+    assert hint in msg
 
 
 @pytest.mark.parametrize("case", ["wrong type", "unknown key", "bounds reversed",

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from ..evaluate import DISC_LEVELS
 from .fill import fill_template
-from .people import Person, parse_person
+from .people import Person
 
 #: Reduced runs (``--reduced``): largest number of points per variable and of samples,
 #: and the optimiser's limits.
@@ -255,8 +255,7 @@ class Study:
         r = self.reduced_spec
         if "people" in r:
             by_label = {p.label: p for p in self.population}
-            people = tuple(by_label.get(lbl) or parse_person(lbl, "reduced.people")
-                           for lbl in r["people"])
+            people = tuple(by_label[lbl] for lbl in r["people"])
         else:
             people = (self.population if len(self.population) <= 2
                       else (self.population[0], self.population[-1]))

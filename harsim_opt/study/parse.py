@@ -71,9 +71,10 @@ Layout (SI units; keys carry their unit where it is not obvious)::
     points = 11
 
     [reduced]                            # what --reduced runs (default: the first and
-    people = ["female P5", "male P95"]   # the last person, at most 5 points a variable,
-    points = 4                           # short optimisations; every optimiser, shgo
-                                         # too, starts no batch of designs after popsize *
+    people = ["female P5", "male P95"]   # the last person; people of the population),
+    points = 4                           # at most 5 points a variable, short
+                                         # optimisations; every optimiser, shgo too,
+                                         # starts no batch of designs after popsize *
                                          # variables * (maxiter + 1) evaluations, what
                                          # differential evolution takes)
 
@@ -623,15 +624,11 @@ def _method(r: _Reader, t: Mapping, variables) -> Method:
 def _reduced(r: _Reader, t: Mapping, population) -> None:
     r.keys(t, REDUCED_KEYS, "reduced")
     labels = r.string_list(t, "people", "reduced", [])
-    known = {p.label for p in population}
+    known = [p.label for p in population]
     for lbl in labels:
         if lbl not in known:
-            try:
-                parse_person(lbl)
-            except InputError:
-                r.fail("reduced.people", lbl, f"is neither a person of the population "
-                                              f"({', '.join(sorted(known))}) nor a label like "
-                                              "'female P5'")
+            r.fail("reduced.people", lbl, "is not a person of the population; the quick run "
+                                          f"checks the study's own people: {', '.join(known)}")
     if "people" in t and not labels:
         r.fail("reduced.people", labels, "is empty")
     for key in ("points", "samples", "maxiter", "popsize", "prescan"):
