@@ -138,8 +138,10 @@ def test_internal_forces_do_not_depend_on_modulus():
     a = evaluate(SK, q, loads, modulus=1e9)
     b = evaluate(SK, q, loads, modulus=1e6)
     assert np.max(np.abs(a.loads - b.loads)) < 1e-9 * np.abs(a.loads).max()
+    # the paper's relaxation starts at 1 GPa; these loaded postures already pass its
+    # limits there (docs/design.md), so E stays at its start: recorded, to see a change
     relaxed = evaluate(SK, q, loads)
-    assert np.max(np.abs(relaxed.loads - a.loads)) < 1e-9 * np.abs(a.loads).max()
+    assert np.all(relaxed.binding == "start") and np.all(relaxed.E == 1e9)
 
 
 def _reclined():
@@ -256,6 +258,95 @@ def test_limb_joint_loads_equal_the_frame_method():
         ours = ev.loads[:, first + k]
         assert np.allclose(np.linalg.norm(ours[:, :3], axis=-1), force, rtol=1e-9)
         assert np.allclose(np.linalg.norm(ours[:, 3:], axis=-1), moment, rtol=1e-9)
+
+
+#: The pressure models' constants, typed from their docstrings (harsim_opt.pressure):
+#: k, extensor arm d (m), flexor arm (m), area (m², None: each level's disc area).
+PRESSURE_CONSTANTS = {"harsim": (1.0, 0.0416, 0.0416, 1725e-6),
+                      "sided": (1.0, 0.0416, 0.085, 1725e-6),
+                      "physiological": (1.5, 0.0416, 0.085, None)}
+#: Lumbar disc areas L5/S1 ... L1/L2, m² (reference/data/spine_geometry.csv).
+LUMBAR_DISC_AREAS = np.array([17.0, 17.0, 16.0, 15.0, 14.0]) * 1e-4
+
+
+def _expected_idp(ev, model):
+    """k max(0, N + F) / A of the reported loads (PRESSURE_CONSTANTS), Pa."""
+    from harsim_opt.anthropometry import vertebra_sections
+    from harsim_opt.pressure import disc_areas
+
+    k, d, d_flex, area = PRESSURE_CONSTANTS[model]
+    N, My, Mz, T = (ev.loads[:, :len(LEVELS), COMPONENTS.index(c)]
+                    for c in ("axial_N", "moment_y_Nm", "moment_z_Nm", "torsion_Nm"))
+    sagittal = np.where(My >= 0, My / d, -My / d_flex)
+    pull = np.sqrt(sagittal**2 + (Mz / d) ** 2 + (T / d) ** 2)
+    if area is None:
+        area = disc_areas(vertebra_sections(SK.subject).A)
+        assert np.allclose(area[:5], LUMBAR_DISC_AREAS)
+    return k * np.maximum(N + pull, 0.0) / area
+
+
+@pytest.mark.parametrize("model", ["harsim", "sided", "physiological"])
+def test_reported_idp_follows_its_model_from_the_reported_loads(model):
+    """The IDP that ``evaluate`` reports is k (N + F) / A of the loads it reports, F the
+    equivalent muscle: extensors at d for flexion, the flexor arm for extension (a body
+    leaning back), lateral moments and torsion at d; in postures bent every way."""
+    bent = evaluate(SK, postures(3, 8, scale=0.3),
+                    [PointLoad("hand_l", [20.0, 0.0, -150.0], "grip_l")], pressure_model=model)
+    pulled_back = [PointLoad("T1", [-150.0, 0.0, 0.0])]  # a harness pulling the chest back
+    back = evaluate(SK, SK.neutral["standing"], pulled_back, pressure_model=model)
+    for ev in (bent, back):
+        assert np.allclose(ev.idp, _expected_idp(ev, model), rtol=1e-12, atol=1e-6)
+    l4l5 = LEVELS.index("L4/L5")
+    assert back.flexion[0, l4l5] < -30.0  # N·m: an extension moment at L4/L5
+    if model == "sided":  # ... on the abdominal wall, at its longer arm: less pressure
+        harsim = evaluate(SK, SK.neutral["standing"], pulled_back).idp[0, l4l5]
+        assert back.idp[0, l4l5] < harsim - 0.1e6
+
+
+def test_limb_and_head_joint_loads_component_by_component():
+    """Each head and arm joint reports the resultant of the weights and loads beyond it,
+    moments about the joint centre, in its documented frame: x along the distal segment
+    (to its tip), y its left axis made perpendicular to x, z = x × y; axial positive in
+    compression. Computed from the segment masses, centres of mass and the loads alone."""
+    from harsim_opt.body import landmark, pose
+    from harsim_opt.names import ARM_SEGMENTS
+
+    q = postures(3, 17, scale=0.5)
+    loads = [PointLoad("hand_l", [15.0, -25.0, -90.0], "grip_l", [1.5, -0.5, 2.0]),
+             PointLoad("forearm_r", [0.0, 40.0, 60.0], point=[0.1, 0.0, 0.02]),
+             PointLoad("head", [-30.0, 0.0, 0.0], point=[0.05, 0.0, 0.1])]
+    ev = evaluate(SK, q, loads)
+    p = pose(SK, q)
+    weight = np.zeros(p.com.shape)
+    weight[..., 2] = -GRAVITY * SK.mass
+    chains = {"C0/C1": ["head"]} | {
+        f"{joint}_{side}": [f"{a}_{side}" for a in ARM_SEGMENTS[i:]]
+        for side in SIDES for i, joint in enumerate(
+            ("sternoclavicular", "acromioclavicular", "shoulder", "elbow", "wrist"))}
+    for joint, distal in chains.items():
+        first = SEGMENTS.index(distal[0])
+        centre = p.frames[:, first, :3, 3]
+        idx = [SEGMENTS.index(s) for s in distal]
+        force = weight[:, idx].sum(axis=1)
+        moment = np.cross(p.com[:, idx] - centre[:, None], weight[:, idx]).sum(axis=1)
+        for ld in loads:
+            if ld.segment in distal:
+                seg = SEGMENTS.index(ld.segment)
+                point = (landmark(SK, p, ld.point) if isinstance(ld.point, str) else
+                         p.frames[:, seg, :3, :3] @ ld.point + p.frames[:, seg, :3, 3])
+                force = force + ld.force
+                moment = moment + np.cross(point - centre, ld.force) + ld.moment
+        R = p.frames[:, first, :3, :3]
+        x = R @ SK.segment_tip_local[first]
+        x /= np.linalg.norm(x, axis=-1, keepdims=True)
+        y = R[..., 1] - np.sum(R[..., 1] * x, axis=-1, keepdims=True) * x
+        y /= np.linalg.norm(y, axis=-1, keepdims=True)
+        frame = np.stack([x, y, np.cross(x, y)], axis=1)
+        expected = np.concatenate([_local(frame, force), _local(frame, moment)], axis=-1)
+        expected[:, 0] *= -1  # compression positive
+        got = ev.loads[:, JOINTS.index(joint)]
+        scale = np.abs(expected).max()
+        assert np.max(np.abs(got - expected)) < 1e-9 * scale, joint
 
 
 @pytest.mark.parametrize("side, force, component, sign", [

@@ -10,6 +10,7 @@ from harsim_opt.errors import InputError
 from harsim_opt.fem import (
     ChainModel,
     Clamp,
+    element_axes,
     ellipse_torsion_constant,
     local_end_forces,
     local_stiffness,
@@ -116,3 +117,82 @@ def test_section_formulas():
     # A very flat ellipse tends to pi a b^3 (thin strip limit of the exact formula).
     np.testing.assert_allclose(ellipse_torsion_constant(1.0, 1e-4), np.pi * 1e-12, rtol=1e-7)
     np.testing.assert_allclose(shear_modulus(1.0e9, 0.46), 1.0e9 / 2.92, rtol=1e-15)
+
+
+def _clamped_both_ends(R, L, n_el, node, local_load):
+    """Clamp wrenches (local frame, on the beam) at both ends of a straight beam of
+    ``n_el`` elements along ``R[0]`` clamped at both ends, for a local load on ``node``."""
+    model = cantilever(R, L, n_el)
+    loads = np.zeros((1, n_el + 1, 6))
+    loads[0, node, :3] = R.T @ local_load[:3]
+    loads[0, node, 3:] = R.T @ local_load[3:]
+    sol = solve_chain(model, E, loads, [Clamp(0), Clamp(n_el)])
+    return [np.concatenate([R @ r.values[0, :3], R @ r.values[0, 3:]])
+            for r in sol.support_reactions]
+
+
+@pytest.mark.parametrize("component", [0, 3])  # an axial force, a torque
+def test_clamped_both_ends_axial_and_torsion_split_by_distance(frame, component):
+    """A force P (torque T) at a from one clamp: P (L - a) / L there, P a / L at the
+    other, whatever EA (GJ): the statically indeterminate split of a uniform bar."""
+    R, L = frame
+    n_el, node = 5, 2
+    a = L * node / n_el
+    load = np.zeros(6)
+    load[component] = 55.0
+    near, far = _clamped_both_ends(R, L, n_el, node, load)
+    np.testing.assert_allclose(-near[component], 55.0 * (L - a) / L, rtol=1e-9)
+    np.testing.assert_allclose(-far[component], 55.0 * a / L, rtol=1e-9)
+
+
+@pytest.mark.parametrize("plane", ["xy", "xz"])
+def test_clamped_both_ends_central_load(frame, plane):
+    """A central transverse load P on a beam clamped at both ends: each end carries P/2
+    and a moment P L / 8 (Roark: fixed-fixed beam, centre load), in either bending plane
+    (the x-z plane checks the sign of the y rotations)."""
+    R, L = frame
+    P = 80.0
+    axis, moment_axis = (1, 5) if plane == "xy" else (2, 4)
+    load = np.zeros(6)
+    load[axis] = P
+    near, far = _clamped_both_ends(R, L, 4, 2, load)
+    for end in (near, far):
+        np.testing.assert_allclose(-end[axis], P / 2, rtol=1e-9)
+        np.testing.assert_allclose(abs(end[moment_axis]), P * L / 8, rtol=1e-9)
+    assert near[moment_axis] == pytest.approx(-far[moment_axis], rel=1e-9)
+    others = [i for i in range(6) if i not in (axis, moment_axis)]
+    assert np.abs(np.concatenate([near[others], far[others]])).max() < 1e-9 * P * L
+
+
+def test_tip_moment_about_y(frame):
+    R, L = frame
+    M = 1.3
+    d = tip_local(R, L, np.array([0, 0, 0, 0, M, 0]))
+    np.testing.assert_allclose(d[4], M * L / (E * IY), rtol=1e-9)
+    np.testing.assert_allclose(d[2], -M * L**2 / (2 * E * IY), rtol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_quarter_circle_cantilever_against_castigliano(seed):
+    """A quarter-circle cantilever of radius r (curved like a spine; 100 straight
+    elements), clamped at one end, a tip load P. By Castigliano (bending, axial and
+    torsion energy): a load along the clamped end's tangent normal, in the plane,
+    moves the tip along it by P r³ (3π/4 - 2)/(EI) + π P r / (4 EA); one out of the
+    plane by P r³ (π/4 / (EI) + (3π/4 - 2) / (GJ)). In a random orientation."""
+    r, n, P, second = 0.3, 100, 10.0, 2e-7
+    Q = Rotation.random(random_state=seed).as_matrix()
+    th = np.linspace(0.0, np.pi / 2, n + 1)
+    nodes = np.stack([r * np.cos(th), np.zeros_like(th), r * np.sin(th)], axis=-1) @ Q.T
+    axes = element_axes(nodes[None], Q @ [0.0, 1.0, 0.0])
+    model = ChainModel(nodes[None], axes, np.full(n, A), np.full(n, second), np.full(n, second),
+                       np.full(n, J), NU)
+    G = shear_modulus(E, NU)
+    for direction, closed in (
+            ([1.0, 0.0, 0.0], P * r**3 * (3 * np.pi / 4 - 2) / (E * second)
+             + np.pi * P * r / (4 * E * A)),
+            ([0.0, 1.0, 0.0], P * r**3 * (np.pi / 4 / (E * second) + (3 * np.pi / 4 - 2) / (G * J)))):
+        world = Q @ np.array(direction)
+        loads = np.zeros((1, n + 1, 6))
+        loads[0, -1, :3] = P * world
+        tip = solve_chain(model, E, loads, [Clamp(0)]).displacements[0, -1, :3]
+        np.testing.assert_allclose(tip @ world, closed, rtol=1e-3)
