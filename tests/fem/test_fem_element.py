@@ -190,7 +190,8 @@ def test_quarter_circle_cantilever_against_castigliano(seed):
     for direction, closed in (
             ([1.0, 0.0, 0.0], P * r**3 * (3 * np.pi / 4 - 2) / (E * second)
              + np.pi * P * r / (4 * E * A)),
-            ([0.0, 1.0, 0.0], P * r**3 * (np.pi / 4 / (E * second) + (3 * np.pi / 4 - 2) / (G * J)))):
+            ([0.0, 1.0, 0.0], P * r**3 * (np.pi / 4 / (E * second)
+                                          + (3 * np.pi / 4 - 2) / (G * J)))):
         world = Q @ np.array(direction)
         loads = np.zeros((1, n + 1, 6))
         loads[0, -1, :3] = P * world
