@@ -79,27 +79,21 @@ def _add_evaluate(p: argparse.ArgumentParser) -> None:
 
 @command("evaluate", "evaluate one scenario: forces, moments and IDP at every joint")
 def _cmd_evaluate(args) -> int:
-    import dataclasses
 
     from .report.io import html_path
     from .scenario import evaluate_scenario, load_scenario
     from .tables import format_evaluation
 
     report = args.report and html_path("--report", args.report)
-    scenario = load_scenario(args.scenario)
     if args.pressure_model:
-        from .errors import InputError
-        from .pressure import MODELS
+        from .pressure import pressure_model
 
-        if args.pressure_model not in MODELS:
-            raise InputError("--pressure-model", args.pressure_model,
-                             f"must be one of {', '.join(MODELS)}")
-        scenario = dataclasses.replace(
-            scenario, options={**scenario.options, "pressure_model": args.pressure_model})
+        pressure_model(args.pressure_model, field="--pressure-model")
+    scenario = load_scenario(args.scenario)
     from .body import build_skeleton
 
     skeleton = build_skeleton(scenario.subject)
-    ev, q = evaluate_scenario(scenario, skeleton)
+    ev, q = evaluate_scenario(scenario, skeleton, pressure_model=args.pressure_model)
     if args.json:  # printed first: a report that cannot be written loses nothing computed
         print(json.dumps({"scenario": str(args.scenario), "title": scenario.title,
                           "subject": scenario.subject.label, **ev.to_dict()}, indent=2))
@@ -107,14 +101,10 @@ def _cmd_evaluate(args) -> int:
         print(format_evaluation(ev, title=scenario.title or str(args.scenario),
                                 subject=scenario.subject.label))
     if report:
-        from .report import write_atomic
-        from .report.evaluation import evaluation_page
+        from .report.evaluation import write_evaluation_report
 
         sys.stdout.flush()
-        write_atomic(report, evaluation_page(ev, skeleton, q,
-                                             title=scenario.title or str(args.scenario),
-                                             subject=scenario.subject.label,
-                                             workplace=scenario.workplace))
+        write_evaluation_report(report, ev, skeleton, q, scenario)
         print(f"report: {report}", file=sys.stderr)
     return 0
 

@@ -62,6 +62,7 @@ from .lengths import implausible
 from .loads.model import PointLoad, Support
 from .names import SEGMENTS
 from .pressure import MODELS
+from .pressure import pressure_model as model_named
 from .reader import Reader, read_text, read_toml, subject_from_table
 
 _TOP = {"title", "description", "subject", "posture", "load", "support", "options", "task",
@@ -83,9 +84,19 @@ MAX_POINT_M = 10.0
 MAX_ANGLE_DEG = 360.0
 
 
+#: A scenario's ``[options]`` as :class:`Scenario` holds them (``modulus`` is the file's
+#: ``modulus_Pa``; None: the paper's relaxation), and their defaults.
+DEFAULT_OPTIONS = {"pressure_model": "harsim", "dynamic": False, "strict": False,
+                   "feet_on_floor": True, "modulus": None}
+
+
 @dataclass(frozen=True)
 class Scenario:
-    """A parsed scenario: everything :func:`harsim_opt.evaluate.evaluate` needs."""
+    """A parsed scenario: everything :func:`harsim_opt.evaluate.evaluate` needs.
+
+    ``options`` not given take :data:`DEFAULT_OPTIONS`; built in code, a scenario holds
+    what it is given (:func:`scenario_from_dict` checks plain data as a file is checked).
+    """
 
     title: str
     subject: Subject
@@ -98,6 +109,13 @@ class Scenario:
     validation: dict | None = None
     source: str = ""  # the file, for errors found only when the task is resolved
     text: str = ""
+
+    def __post_init__(self):
+        unknown = sorted(set(self.options) - set(DEFAULT_OPTIONS))
+        if unknown:
+            raise InputError("Scenario.options", unknown[0],
+                             f"must be one of {', '.join(DEFAULT_OPTIONS)}")
+        object.__setattr__(self, "options", {**DEFAULT_OPTIONS, **self.options})
 
 
 class _Reader(Reader):
@@ -157,11 +175,12 @@ def scenario_from_dict(data: dict, r: _Reader | None = None) -> Scenario:
                      for i, s in enumerate(_list(r, data, "support")))
     opt = r.table(data, "options")
     r.keys(opt, _OPTIONS, "options")
+    d = DEFAULT_OPTIONS
     options = {
-        "pressure_model": r.choice(opt, "pressure_model", "options", tuple(MODELS), "harsim"),
-        "dynamic": r.boolean(opt, "dynamic", "options", False),
-        "strict": r.boolean(opt, "strict", "options", False),
-        "feet_on_floor": r.boolean(opt, "feet_on_floor", "options", True),
+        "pressure_model": r.choice(opt, "pressure_model", "options", tuple(MODELS),
+                                   d["pressure_model"]),
+        **{key: r.boolean(opt, key, "options", d[key])
+           for key in ("dynamic", "strict", "feet_on_floor")},
         "modulus": (r.number(opt, "modulus_Pa", "options", positive=True)
                     if "modulus_Pa" in opt else None),
     }
@@ -364,10 +383,11 @@ def _line_of(text: str, value) -> int | None:
 
 
 def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
-                      predictor=None, start=None):
-    """Evaluate a scenario; returns ``(Evaluation, q)``.
+                      pressure_model: str | None = None, predictor=None, start=None):
+    """Evaluate a scenario (``harsim-opt evaluate``); returns ``(Evaluation, q)``.
 
-    With a ``[task]`` the posture is predicted (see :func:`predict_scenario_posture`); its
+    ``pressure_model`` replaces the scenario's own (``--pressure-model``). With a
+    ``[task]`` the posture is predicted (see :func:`predict_scenario_posture`); its
     supports and held loads join the scenario's own, and an infeasible prediction (an
     unreachable target, lost balance) is reported among the evaluation's warnings.
     """
@@ -375,6 +395,8 @@ def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
 
     sk = skeleton or build_skeleton(scenario.subject)
     opt = scenario.options
+    if pressure_model is not None:
+        opt = {**opt, "pressure_model": model_named(pressure_model).name}
     loads, supports = scenario.loads, scenario.supports
     feet, notes, info = opt["feet_on_floor"], [], None
     if scenario.task is not None:

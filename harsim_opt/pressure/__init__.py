@@ -150,10 +150,10 @@ MODELS: dict[str, PressureModel] = {m.name: m for m in (
 )}
 
 
-def pressure_model(name: str) -> PressureModel:
-    """The model of that name, with a clear error for unknown names."""
+def pressure_model(name: str, *, field: str = "pressure_model") -> PressureModel:
+    """The model of that name, with a clear error for unknown names (naming ``field``)."""
     if name not in MODELS:
-        raise InputError("pressure_model", name, f"must be one of {', '.join(MODELS)}")
+        raise InputError(field, name, f"must be one of {', '.join(MODELS)}")
     return MODELS[name]
 
 

@@ -5,6 +5,8 @@ Units on the page: cm for the figure's axes, N, N·m and MPa in the charts and t
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from ..body import landmark, pose, spine_geometry
@@ -166,3 +168,18 @@ def evaluation_page(evaluation, skeleton, q, *, title: str, subject: str = "",
              Heading("Every joint"), Paragraph(LOADS_NOTE, note=True),
              Table(df.drop(columns=["spinal"]).rename(columns=JOINT_LABELS))]
     return build_page(title, summary, items)
+
+
+def write_evaluation_report(path, evaluation, skeleton, q, scenario=None, *,
+                            posture: int = 0) -> Path:
+    """Write the page of one evaluated posture atomically (``harsim-opt evaluate
+    --report``): titled and drawn with the ``scenario``'s title, subject and workplace
+    where given. ``path`` must name an ``.html`` file."""
+    from .io import html_path, write_atomic
+
+    path = html_path("path", path)
+    title = (scenario.title or scenario.source) if scenario is not None else ""
+    return write_atomic(path, evaluation_page(
+        evaluation, skeleton, q, title=title or "Evaluation",
+        subject=skeleton.subject.label, posture=posture,
+        workplace=scenario.workplace if scenario is not None else None))

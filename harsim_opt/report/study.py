@@ -12,6 +12,7 @@ in MPa, angles in degrees, each labelled.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -452,9 +453,9 @@ def study_page(result) -> str:
                                "over the population", references=refs, footer=footer)
 
 
-def write_study_report(result, path) -> None:
-    """Write the study report atomically to ``path``."""
-    from .io import write_atomic
+def write_study_report(result, path) -> Path:
+    """Write the study report atomically to ``path`` (an ``.html`` file name)."""
+    from .io import html_path, write_atomic
 
-    write_atomic(path, study_page(result))
+    return write_atomic(html_path("path", path), study_page(result))
 

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pandas as pd
 
 from ..names import LEVELS
 from ..report.evaluation import mannequin_figure
-from ..report.io import write_atomic
+from ..report.io import html_path, write_atomic
 
 
 def format_validation(result) -> str:
@@ -287,6 +289,6 @@ def validation_page(result) -> str:
     return build_page("harsim_opt validation", summary, items, references=refs)
 
 
-def write_validation_report(result, path) -> None:
-    """Write the validation page atomically."""
-    write_atomic(path, validation_page(result))
+def write_validation_report(result, path) -> Path:
+    """Write the validation page atomically to ``path`` (an ``.html`` file name)."""
+    return write_atomic(html_path("path", path), validation_page(result))

@@ -1,0 +1,58 @@
+"""The Python API: the names the package exports, and the CLI's options as arguments."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import harsim_opt as h
+
+ROOT = Path(__file__).resolve().parents[1]
+CASE2 = ROOT / "studies" / "scenarios" / "wilke_case2_crate_60cm.toml"
+
+
+def test_every_exported_name_resolves_and_is_listed():
+    for name in h.__all__:
+        assert getattr(h, name) is not None, name
+    assert set(h.__all__) <= set(dir(h))
+    assert callable(h.evaluate)  # the function, not its module
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        h.nothing  # noqa: B018
+
+
+def test_a_scenario_built_in_code_takes_the_default_options():
+    sc = h.Scenario("standing", h.Subject("male", 1.75, 78), {"base": "standing"}, (), ())
+    assert sc.options == {"pressure_model": "harsim", "dynamic": False, "strict": False,
+                          "feet_on_floor": True, "modulus": None}
+    ev, q = h.evaluate_scenario(sc)
+    assert ev.pressure_model == "harsim" and np.all(np.isfinite(ev.idp))
+    with pytest.raises(h.InputError, match="Scenario.options = 'modulus_Pa': must be one of"):
+        h.Scenario("x", sc.subject, {}, (), (), {"modulus_Pa": 1e9})
+
+
+def test_evaluate_scenario_pressure_model_is_the_cli_option():
+    sc = h.load_scenario(CASE2)
+    default, _ = h.evaluate_scenario(sc)
+    sided, _ = h.evaluate_scenario(sc, pressure_model="sided")
+    assert (default.pressure_model, sided.pressure_model) == ("harsim", "sided")
+    assert np.allclose(sided.loads, default.loads)
+    with pytest.raises(h.InputError, match="pressure_model = 'guess': must be one of"):
+        h.evaluate_scenario(sc, pressure_model="guess")
+
+
+def test_report_writers_write_html_pages_only(tmp_path):
+    sc = h.load_scenario(CASE2)
+    sk = h.build_skeleton(sc.subject)
+    ev, q = h.evaluate_scenario(sc, sk)
+    page = h.write_evaluation_report(tmp_path / "case2.html", ev, sk, q, sc)
+    text = page.read_text()
+    assert sc.title in text and "plotly" in text
+    target = tmp_path / "page.txt"
+    for write in (lambda: h.write_evaluation_report(target, ev, sk, q, sc),
+                  lambda: h.write_study_report(None, target),
+                  lambda: h.write_validation_report(None, target)):
+        with pytest.raises(h.InputError, match="path = .*page.txt.*: must be an .html file"):
+            write()
+        assert not target.exists()
