@@ -275,3 +275,20 @@ def test_com_jacobian_matches_finite_differences(male):
         dq[i] = h
         fd = (pose(male, q + dq).body_com - pose(male, q - dq).body_com) / (2 * h)
         assert np.max(np.abs(fd - jac[:, :, i])) < 1e-8, DOF_NAMES[i]
+
+
+def test_a_skeleton_cannot_be_changed_through_its_arrays():
+    """Editing a neutral posture in place (``q = sk.neutral["standing"]; q[i] += 0.2``)
+    would change the person for every later evaluation: the arrays are read-only."""
+    from harsim_opt.errors import InputError
+
+    sk = build_skeleton(Subject("female", 1.6, 60))
+    q = sk.neutral["standing"]
+    with pytest.raises(ValueError, match="read-only"):
+        q[7] += 0.2
+    with pytest.raises(ValueError, match="read-only"):
+        sk.mass[0] = 1.0
+    edited = sk.neutral["standing"].copy()
+    edited[7] += 0.2  # a copy is the way
+    with pytest.raises(InputError, match="neutral posture = 'sit': must be one of standing"):
+        sk.neutral["sit"]

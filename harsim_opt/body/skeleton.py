@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..anthropometry import Subject, dimensions, segment_inertial, segment_masses, trunk_slices
+from ..errors import InputError
 from ..names import LEVELS, SEGMENTS, SIDES, SPINE_AXES, VERTEBRAE
 from . import proportions as P
 from .dh import DHTree, JointAxis, ancestors, build_tree, forward
@@ -60,6 +61,13 @@ SEGMENT_INDEX = {name: i for i, name in enumerate(SEGMENTS)}
 SPINE_DOF0 = DOF_INDEX[f"{LEVELS[0]}_flexion"]
 
 
+class Neutral(dict):
+    """The neutral postures by name; an unknown name is an :class:`InputError`."""
+
+    def __missing__(self, name):
+        raise InputError("neutral posture", name, f"must be one of {', '.join(self)}")
+
+
 @dataclass(frozen=True)
 class Skeleton:
     """Kinematic and inertial model of one subject (plain arrays; see module docstring).
@@ -79,7 +87,17 @@ class Skeleton:
     inertia_local: np.ndarray
     segment_tip_local: np.ndarray
     landmarks: dict
-    neutral: dict  # "standing" / "sitting" -> (N_DOF,) posture
+    neutral: dict  # "standing" / "sitting" / "sitting_erect" -> (N_DOF,) posture
+
+    def __post_init__(self):
+        """The skeleton's arrays are read-only: a posture taken from ``neutral`` and then
+        changed in place must not change the person (copy it first)."""
+        for value in vars(self).values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+        for q in self.neutral.values():
+            q.flags.writeable = False
+        object.__setattr__(self, "neutral", Neutral(self.neutral))
 
     @property
     def body_mass(self) -> float:
