@@ -268,6 +268,34 @@ def test_process_pool_gives_the_same_table_as_serial(tmp_path):
     pd.testing.assert_frame_equal(serial.table, pooled.table)
 
 
+@pytest.mark.parametrize("guarded", [False, True])
+def test_auto_executor_runs_a_script_without_main_guard_in_process(tmp_path, guarded):
+    """A script that starts a study at its top level would start it again in every
+    spawned worker (the pool breaks): ``auto`` runs it in the process, with a warning;
+    the same script with the guard gets the process pool."""
+    import subprocess
+    import sys
+
+    from test_study import GOOD
+
+    work = ('from harsim_opt.study import parse_study, run_study\n'
+            f's = parse_study({GOOD!r}.replace("points = 5", "points = 8\\nchunk_size = 2"), '
+            '"s.toml")\n'
+            'r = run_study(s, workers=2)\n'
+            'print(r.info["executor"], len(r.table))\n')
+    if guarded:
+        work = 'if __name__ == "__main__":\n' + "".join(
+            f"    {line}\n" for line in work.splitlines())
+    script = tmp_path / "sweep.py"
+    script.write_text(work)
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         cwd=tmp_path, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[-1] == "16"  # 8 tables for each of 2 people
+    assert ("process pool" in out.stdout) == guarded
+    assert ("if __name__ == \"__main__\"" in out.stderr) != guarded
+
+
 def test_dask_executor_gives_the_same_table(tmp_path):
     pytest.importorskip("distributed")
     s = study_2d("sweep", points=4, chunk_size=4)

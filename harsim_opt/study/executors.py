@@ -129,10 +129,33 @@ class DaskExecutor(Executor):
             f"dask LocalCluster, {self.workers or os.cpu_count()} workers"
 
 
+def spawn_safe_main() -> bool:
+    """Whether spawned workers can start from this program: each worker imports the main
+    script again, so a script whose top level starts a study without an
+    ``if __name__ == "__main__":`` guard would start it again in every worker (and the
+    pool breaks). True for the ``harsim-opt`` command, interactive sessions and
+    notebooks (no script file) and scripts with that guard (read from their text)."""
+    import sys
+
+    main = sys.modules.get("__main__")
+    path = getattr(main, "__file__", None)
+    if path is None or getattr(main, "__package__", None):  # interactive, or python -m
+        return True
+    try:
+        text = open(path, encoding="utf-8", errors="replace").read()
+    except OSError:
+        return False
+    return "harsim_opt.cli" in text or any(
+        f"__name__ == {q}__main__{q}" in text or f"{q}__main__{q} == __name__" in text
+        for q in "\"'")
+
+
 def make_executor(kind: str = "local", workers: int | None = None,
                   address: str | None = None, *, n_tasks: int = 0) -> Executor:
     """An executor by name. ``auto``: a process pool when there are at least four tasks
-    and more than one CPU (or ``workers`` > 1), else local."""
+    and more than one CPU (or ``workers`` > 1) and the program can spawn workers
+    (:func:`spawn_safe_main`), else local (with a warning where only the guard is
+    missing)."""
     if kind not in EXECUTORS:
         raise InputError("--executor", kind, f"must be one of {', '.join(EXECUTORS)}")
     if workers is not None and workers < 1:
@@ -140,6 +163,13 @@ def make_executor(kind: str = "local", workers: int | None = None,
     if kind == "auto":
         cpus = workers or os.cpu_count() or 1
         kind = "process" if n_tasks >= 4 and cpus > 1 else "local"
+        if kind == "process" and not spawn_safe_main():
+            import warnings
+
+            warnings.warn("running the study in this process: a process pool needs the "
+                          "script's work under 'if __name__ == \"__main__\":' (every "
+                          "worker imports the script again)", stacklevel=3)
+            kind = "local"
     if kind == "local":
         return LocalExecutor()
     if kind == "process":
