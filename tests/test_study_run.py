@@ -486,6 +486,10 @@ def test_results_written_atomically_and_resume_after_interrupt(tmp_path, monkeyp
         np.testing.assert_allclose(back["objective_MPa"], fresh.table["objective_MPa"])
     again = run_study(s, executor="local", results_path=stem)  # reuses the finished table
     assert again.info["reused"] == len(fresh.table)
+    named = run_study(s, executor="local", results_path=f"{stem}.csv")  # the same files
+    assert named.info["reused"] == len(fresh.table)
+    assert named.paths["csv"] == stem.with_name("table_test.csv")
+    assert not list((tmp_path / "out").glob("*.csv.*"))
     assert derive(s, read_table(stem.with_name("table_test.parquet"))).best == fresh.best
 
 

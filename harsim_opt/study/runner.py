@@ -429,7 +429,8 @@ def run_study(study, *, executor: str = "auto", workers: int | None = None,
     reduced : bool
         Run :meth:`Study.reduced` (fewer people and points) instead.
     results_path : path, optional
-        Without suffix: the table is written to ``<path>.csv`` and ``<path>.parquet``,
+        Without suffix (a ``.csv`` or ``.parquet`` one is dropped): the run's table is
+        written to ``<path>.csv`` and ``<path>.parquet`` (replacing what they held),
         chunks are flushed to ``<path>.parts/`` while running; rows already there (or in
         ``<path>.parquet`` from an earlier run of the same study) are reused by case id
         unless ``fresh`` (``info['reused']`` counts them).
@@ -442,6 +443,8 @@ def run_study(study, *, executor: str = "auto", workers: int | None = None,
     store, cache = None, {}
     if results_path is not None:
         results_path = Path(results_path)
+        if results_path.suffix.lower() in (".csv", ".parquet"):
+            results_path = results_path.with_suffix("")
         store = ResultStore(results_path.with_name(results_path.name + ".parts"))
         if fresh:
             store.clear()
