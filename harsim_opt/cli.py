@@ -133,8 +133,8 @@ _cmd_bench.configure = _add_bench
 
 def _add_validate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cases", default=None,
-                   help="folder of validation case files (default studies/validation "
-                        "here, else the source checkout's)")
+                   help="folder of validation case files (default: those installed "
+                        "with the package, the project's studies/validation)")
     p.add_argument("--json", action="store_true", help="print JSON instead of tables")
     p.add_argument("--pressure-model", default="harsim",
                    help="the model the cases are evaluated with and whose table leads: "

@@ -204,12 +204,12 @@ def test_validate_with_another_main_model(capsys):
     assert "pressure_model = 'nope'" in capsys.readouterr().err
 
 
-def test_the_case_files_are_found_from_any_folder(tmp_path, monkeypatch):
-    """Run from the project root, validate reads its studies/validation; run from
-    elsewhere, that of the source checkout it runs from."""
-    from harsim_opt.validation.run import CHECKOUT_FOLDER, DEFAULT_FOLDER, default_folder
+def test_the_case_files_are_installed_with_the_package():
+    """validate reads the cases the package carries (in a checkout, a link to
+    studies/validation; in a wheel, their copies), from whatever folder it runs."""
+    from harsim_opt.validation.run import CASES_FOLDER
 
-    monkeypatch.chdir(CASES.parents[1])
-    assert default_folder() == DEFAULT_FOLDER
-    monkeypatch.chdir(tmp_path)
-    assert default_folder() == CHECKOUT_FOLDER and CHECKOUT_FOLDER.samefile(CASES)
+    installed = sorted(p.name for p in CASES_FOLDER.glob("*.toml"))
+    assert installed == sorted(p.name for p in CASES.glob("*.toml")) and len(installed) == 11
+    for name in installed:
+        assert (CASES_FOLDER / name).read_bytes() == (CASES / name).read_bytes()

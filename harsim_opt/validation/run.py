@@ -45,10 +45,9 @@ from .alternatives import read_alternatives
 from .compare import table3_comparison, table4_comparison
 from .paper import POLGA_THORACIC_MPA, table2
 
-#: The case files: ``studies/validation`` below the working folder, else that of the
-#: source checkout this package runs from (an editable install run from elsewhere).
-DEFAULT_FOLDER = Path("studies") / "validation"
-CHECKOUT_FOLDER = Path(__file__).resolve().parents[2] / DEFAULT_FOLDER
+#: The case files, installed with the package: in a source checkout ``cases`` is a link
+#: to ``studies/validation``, which a wheel holds as files.
+CASES_FOLDER = Path(__file__).resolve().parent / "cases"
 LEVEL = "L4/L5"
 LEVEL_INDEX = LEVELS.index(LEVEL)
 THORACIC_LEVELS = tuple(lv for lv in LEVELS if lv.split("/")[0].startswith("T"))
@@ -188,27 +187,20 @@ def predicted_range(row, model: str) -> list[float]:
     return [float(min(values)), float(max(values))]
 
 
-def default_folder() -> Path:
-    """Where the case files are when no folder is given (:data:`DEFAULT_FOLDER`)."""
-    return DEFAULT_FOLDER if DEFAULT_FOLDER.is_dir() or not CHECKOUT_FOLDER.is_dir() \
-        else CHECKOUT_FOLDER
-
-
 def run_validation(folder: str | Path | None = None, *, main_model: str = "harsim",
                    alternatives: bool = True) -> ValidationResult:
-    """Evaluate every case file in ``folder`` (None: :func:`default_folder`) and compare
-    with the published values.
+    """Evaluate every case file in ``folder`` and compare with the published values.
 
-    ``main_model`` is the pressure model the cases are evaluated with (pushes relieve its
-    disc compression) and whose figures lead; the other models' pressures are read from
-    the same loads. ``alternatives``: also evaluate the other readings the files list
-    (False: none, for a quicker run)."""
+    ``folder``: None for the case files installed with the package
+    (:data:`CASES_FOLDER`, the project's ``studies/validation``). ``main_model`` is the
+    pressure model the cases are evaluated with (pushes relieve its disc compression) and
+    whose figures lead; the other models' pressures are read from the same loads.
+    ``alternatives``: also evaluate the other readings the files list (False: none, for a
+    quicker run)."""
     pressure_model(main_model)
-    folder = default_folder() if folder is None else Path(folder)
+    folder = CASES_FOLDER if folder is None else Path(folder)
     if not folder.is_dir():
-        raise InputError("validation folder", str(folder),
-                         "must be a folder of case files (run from the project root, or "
-                         "pass --cases studies/validation)")
+        raise InputError("validation folder", str(folder), "must be a folder of case files")
     files = sorted(folder.glob("*.toml"))
     if not files:
         raise InputError("validation folder", str(folder), "holds no .toml case files")
