@@ -56,3 +56,29 @@ def test_report_writers_write_html_pages_only(tmp_path):
         with pytest.raises(h.InputError, match="path = .*page.txt.*: must be an .html file"):
             write()
         assert not target.exists()
+
+
+def test_study_parts_built_in_code_are_checked_like_a_file():
+    import dataclasses
+
+    from harsim_opt.study import Constraint, Method, Objective, Variable
+
+    bad = [(lambda: Method(kind="bogus"), "method.kind = 'bogus': must be one of optimize"),
+           (lambda: Method(points=-3), "method.points = -3: must be a whole number >= 2"),
+           (lambda: Method(chunk_size=0), "method.chunk_size = 0"),
+           (lambda: Variable("h", "continous", 0.6, 1.2), "variables.h.type = 'continous'"),
+           (lambda: Variable("h", "continuous", 1.2, 0.6), "must be a number greater than min"),
+           (lambda: Objective(levels=("L4L5",)), "objective.levels = 'L4L5': must be one of"),
+           (lambda: Objective(aggregate="median"), "objective.aggregate = 'median'"),
+           (lambda: Constraint("reach"), "constraint.kind = 'reach': must be one of"),
+           (lambda: Constraint("max_idp"), "constraint.max_MPa = None: is required")]
+    for make, message in bad:
+        with pytest.raises(h.InputError) as info:
+            make()
+        assert message in str(info.value)
+    assert Constraint("reachable").params == {"tolerance_m": 0.02}  # the file's default
+    study = h.load_study(ROOT / "studies" / "workstation_height.toml")
+    renamed = dataclasses.replace(study, variables=tuple(
+        dataclasses.replace(v, name="table") for v in study.variables))
+    with pytest.raises(h.InputError, match=r"unknown reference \$\{table_height\}"):
+        h.run_study(renamed)

@@ -12,6 +12,8 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from ..constants import NIOSH_COMPRESSION_DESIGN
+from ..errors import InputError
 from ..evaluate import DISC_LEVELS
 from .fill import fill_template
 from .people import Person
@@ -24,6 +26,46 @@ REDUCED_MAXITER = 6
 REDUCED_POPSIZE = 5
 REDUCED_PRESCAN = 5
 REDUCED_XATOL = 0.01
+
+#: The choices of a study's parts (a study file's ``type``, ``aggregate``, ``kind``, ...).
+VARIABLE_TYPES = ("continuous", "integer", "categorical")
+MEASURES = ("peak_idp",)
+AGGREGATES = ("worst", "mean", "percentile")
+METHODS = ("optimize", "sweep", "rank")
+ALGORITHMS = ("auto", "brent", "differential_evolution", "shgo")
+SAMPLINGS = ("grid", "lhs")
+#: Constraint kinds, their parameters (beyond ``kind`` and ``label``) and which of them
+#: are required.
+CONSTRAINTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "max_joint_moment": (("joint", "max_Nm"), ("joint", "max_Nm")),
+    "max_joint_force": (("joint", "max_N"), ("joint", "max_N")),
+    "max_compression": (("levels", "max_N"), ()),
+    "max_idp": (("levels", "max_MPa"), ("max_MPa",)),
+    "range_of_motion": ((), ()),
+    "balance": ((), ()),
+    "reachable": (("tolerance_m",), ()),
+}
+#: Largest remaining target distance, m, of a predicted posture that still counts as
+#: reaching its targets (``reachable`` constraint; model assumption: a hand width).
+REACH_TOLERANCE_M = 0.02
+#: The parameters a constraint kind takes when not given.
+CONSTRAINT_DEFAULTS = {
+    "max_compression": {"levels": ("L4/L5", "L5/S1"), "max_N": NIOSH_COMPRESSION_DESIGN},
+    "max_idp": {"levels": DISC_LEVELS},
+    "reachable": {"tolerance_m": REACH_TOLERANCE_M},
+}
+
+
+def _choice(field_: str, value, allowed: tuple) -> None:
+    if value not in allowed:
+        raise InputError(field_, value, f"must be one of {', '.join(map(str, allowed))}")
+
+
+def _at_least(field_: str, value, minimum: float, *, integer: bool = True) -> None:
+    if (isinstance(value, bool) or not isinstance(value, (int, float))
+            or (integer and int(value) != value) or not value >= minimum):
+        kind = "a whole number" if integer else "a number"
+        raise InputError(field_, value, f"must be {kind} >= {minimum:g}")
 
 
 
@@ -60,6 +102,21 @@ class Variable:
     role: str = ""
     work: tuple[str, ...] = ()
     description: str = ""
+
+    def __post_init__(self):
+        w = f"variables.{self.name}"
+        _choice(f"{w}.type", self.kind, VARIABLE_TYPES)
+        if self.kind == "categorical":
+            if not self.values:
+                raise InputError(f"{w}.values", list(self.values), "must list the values")
+        elif not all(isinstance(b, (int, float)) and math.isfinite(b)
+                     for b in (self.lower, self.upper)) or not self.lower < self.upper:
+            raise InputError(f"{w}.max", self.upper, f"must be a number greater than min "
+                                                     f"({self.lower!r})")
+        if self.points is not None:
+            _at_least(f"{w}.points", self.points, 2)
+        if self.step is not None:
+            _at_least(f"{w}.step", self.step, 1e-300, integer=False)
 
     @property
     def span(self) -> float:
@@ -123,6 +180,19 @@ class Objective:
     percentile: float | None = None
     measure: str = "peak_idp"
 
+    def __post_init__(self):
+        _choice("objective.measure", self.measure, MEASURES)
+        _choice("objective.aggregate", self.aggregate, AGGREGATES)
+        if not self.levels:
+            raise InputError("objective.levels", list(self.levels), "is empty")
+        for level in self.levels:
+            _choice("objective.levels", level, DISC_LEVELS)
+        if (self.aggregate == "percentile") != (self.percentile is not None):
+            raise InputError("objective.percentile", self.percentile,
+                             "is given with aggregate = \"percentile\", and only then")
+        if self.percentile is not None and not 0 <= self.percentile <= 100:
+            raise InputError("objective.percentile", self.percentile, "must lie in [0, 100]")
+
     def describe(self) -> str:
         where = ("all disc levels" if tuple(self.levels) == tuple(DISC_LEVELS)
                  else ", ".join(self.levels))
@@ -138,6 +208,18 @@ class Constraint:
     kind: str
     params: Mapping = field(default_factory=dict)
     label: str = ""
+
+    def __post_init__(self):
+        _choice("constraint.kind", self.kind, tuple(CONSTRAINTS))
+        allowed, required = CONSTRAINTS[self.kind]
+        for key in self.params:
+            _choice(f"constraint.{self.kind}", key, allowed)
+        for key in required:
+            if key not in self.params:
+                raise InputError(f"constraint.{key}", None,
+                                 f"is required for kind = {self.kind!r}")
+        object.__setattr__(self, "params", {**CONSTRAINT_DEFAULTS.get(self.kind, {}),
+                                            **self.params})
 
     @property
     def limit(self) -> float:
@@ -185,6 +267,15 @@ class Method:
     #: Most designs one search evaluates before it stops (None: as many as its algorithm
     #: takes); set by :meth:`Study.reduced`.
     max_evaluations: int | None = None
+
+    def __post_init__(self):
+        _choice("method.kind", self.kind, METHODS)
+        _choice("method.algorithm", self.algorithm, ALGORITHMS)
+        _choice("method.sampling", self.sampling, SAMPLINGS)
+        for name, minimum in (("seed", 0), ("prescan", 3), ("maxiter", 1), ("popsize", 2),
+                              ("points", 2), ("samples", 2), ("chunk_size", 1)):
+            _at_least(f"method.{name}", getattr(self, name), minimum)
+        _at_least("method.xatol", self.xatol, 1e-300, integer=False)
 
 
 @dataclass(frozen=True, eq=False)

@@ -99,7 +99,6 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from ..anthropometry import AGE_GROUPS, check_percentile, normalise_sex
-from ..constants import NIOSH_COMPRESSION_DESIGN
 from ..errors import InputError
 from ..evaluate import DISC_LEVELS
 from ..lengths import implausible
@@ -107,7 +106,21 @@ from ..names import ARM_JOINTS, JOINTS, LEG_JOINTS, LEVELS
 from ..reader import Reader, read_text, read_toml, subject_from_table
 from .check import check_template
 from .fill import value_key
-from .model import Constraint, Method, Objective, Study, Variable
+from .model import (
+    AGGREGATES,
+    ALGORITHMS,
+    CONSTRAINT_DEFAULTS,
+    CONSTRAINTS,
+    MEASURES,
+    METHODS,
+    SAMPLINGS,
+    VARIABLE_TYPES,
+    Constraint,
+    Method,
+    Objective,
+    Study,
+    Variable,
+)
 from .people import (
     DEFAULT_MASS_PERCENTILES,
     DEFAULT_POPULATION_NOTE,
@@ -127,7 +140,6 @@ POPULATION_KEYS = ("sexes", "stature_percentiles", "mass_percentiles", "age_grou
                    "person")
 VARIABLE_KEYS = ("type", "min", "max", "unit", "label", "points", "step", "values", "value",
                  "when", "role", "work", "description")
-VARIABLE_TYPES = ("continuous", "integer", "categorical")
 ROLES = ("work_surface_height",)
 #: Units a variable's values may be labelled with. A label only: the scenario takes the
 #: values as written (its fields carry their unit in their name, ``_m``, ``_deg``), so a
@@ -135,31 +147,10 @@ ROLES = ("work_surface_height",)
 UNITS = ("m", "cm", "mm", "deg", "kg", "N", "s")
 WORK_KINDS = ("precision", "light", "heavy")
 OBJECTIVE_KEYS = ("measure", "levels", "aggregate", "percentile")
-MEASURES = ("peak_idp",)
-AGGREGATES = ("worst", "mean", "percentile")
-METHODS = ("optimize", "sweep", "rank")
-ALGORITHMS = ("auto", "brent", "differential_evolution", "shgo")
-SAMPLINGS = ("grid", "lhs")
 METHOD_KEYS = ("kind", "seed", "algorithm", "prescan", "xatol", "maxiter", "popsize", "polish",
                "sampling", "points", "samples", "chunk_size")
 REDUCED_KEYS = ("people", "points", "samples", "maxiter", "popsize", "prescan", "xatol",
                 "polish")
-
-#: Constraint kinds, their parameters (beyond ``kind`` and ``label``) and which of them
-#: are required.
-CONSTRAINTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "max_joint_moment": (("joint", "max_Nm"), ("joint", "max_Nm")),
-    "max_joint_force": (("joint", "max_N"), ("joint", "max_N")),
-    "max_compression": (("levels", "max_N"), ()),
-    "max_idp": (("levels", "max_MPa"), ("max_MPa",)),
-    "range_of_motion": ((), ()),
-    "balance": ((), ()),
-    "reachable": (("tolerance_m",), ()),
-}
-
-#: Largest remaining target distance, m, of a predicted posture that still counts as
-#: reaching its targets (``reachable`` constraint; model assumption: a hand width).
-REACH_TOLERANCE_M = 0.02
 
 #: Largest grid a study may ask for (design points per person).
 MAX_GRID = 20000
@@ -551,17 +542,17 @@ def _constraints(r: _Reader, data: Mapping) -> tuple[Constraint, ...]:
         params: dict = {}
         if "joint" in allowed:
             params["joint"] = _joint(r, c, where)
+        defaults = CONSTRAINT_DEFAULTS.get(kind, {})
         if "levels" in allowed:
-            default = ("L4/L5", "L5/S1") if kind == "max_compression" else DISC_LEVELS
-            params["levels"] = r.levels(c, "levels", where, default,
+            params["levels"] = r.levels(c, "levels", where, defaults["levels"],
                                         DISC_LEVELS if kind == "max_idp" else LEVELS)
         if "tolerance_m" in allowed:
             params["tolerance_m"] = r.number(c, "tolerance_m", where, positive=True,
-                                             default=REACH_TOLERANCE_M)
+                                             default=defaults["tolerance_m"])
         for key in ("max_Nm", "max_N", "max_MPa"):
             if key in allowed:
-                default = NIOSH_COMPRESSION_DESIGN if kind == "max_compression" else None
-                params[key] = r.number(c, key, where, positive=True, default=default)
+                params[key] = r.number(c, key, where, positive=True,
+                                       default=defaults.get(key))
         out.append(Constraint(kind, params, r.string(c, "label", where, "")))
     return tuple(out)
 

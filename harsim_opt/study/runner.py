@@ -43,6 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..reader import Reader
+from .check import check_template
 from .engine import evaluate_designs, run_points, skeleton_of
 from .executors import make_executor
 from .results import (
@@ -437,6 +439,7 @@ def run_study(study, *, executor: str = "auto", workers: int | None = None,
     progress : bool
         Show a progress bar (only on a terminal).
     """
+    check_template(Reader(study.source or "<study>", study.text), study)  # built in code too
     if reduced and not study.is_reduced:
         study = study.reduced()
     t0 = time.perf_counter()
