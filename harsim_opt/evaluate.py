@@ -46,7 +46,7 @@ from .anthropometry import Subject, dimensions, vertebra_sections
 from .body import Skeleton, build_skeleton, check_rom, landmark, pose, spine_geometry
 from .body.kinematics import segment_index
 from .constants import DYNAMIC_FACTOR
-from .errors import NumericalError, PostureWarning, StructureError, warnings_of
+from .errors import InputError, NumericalError, PostureWarning, StructureError, warnings_of
 from .fem import (
     ChainModel,
     Clamp,
@@ -184,6 +184,9 @@ class Evaluation:
 
     def peak_idp(self, levels: Sequence[str] = DISC_LEVELS) -> tuple[np.ndarray, np.ndarray]:
         """Largest IDP (Pa) over ``levels`` and the level where it occurs, each ``(n,)``."""
+        for lv in levels:
+            if lv not in LEVELS:
+                raise InputError("levels", lv, f"must be spinal levels: {', '.join(LEVELS)}")
         idx = np.array([LEVELS.index(lv) for lv in levels])
         sub = self.idp[:, idx]
         at = np.argmax(sub, axis=1)
@@ -233,7 +236,8 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
              supports: Sequence[Support] = (), *, feet_on_floor: bool = True,
              pressure_model: str = "harsim", dynamic: bool = False, strict: bool = False,
              modulus: float | None = None) -> Evaluation:
-    """Joint loads and intradiscal pressures of ``subject`` in postures ``q (n, N_DOF)``.
+    """Joint loads and intradiscal pressures of ``subject`` in postures ``q (n, N_DOF)``
+    (joint angles in rad, the floating base's translation in m; see ``DOF_NAMES``).
 
     ``loads`` and ``supports`` act on segments (see :mod:`harsim_opt.loads.model`);
     ``feet_on_floor`` adds a rigid floor support under each foot (each pushing through
@@ -243,6 +247,14 @@ def evaluate(subject: Subject | Skeleton, q, loads: Sequence[PointLoad] = (),
     """
     sk = subject if isinstance(subject, Skeleton) else build_skeleton(subject)
     model = pressure_model_named(pressure_model)
+    for name, flag in (("feet_on_floor", feet_on_floor), ("dynamic", dynamic),
+                       ("strict", strict)):
+        if not isinstance(flag, bool | np.bool_):
+            raise InputError(name, flag, "must be True or False")
+    if modulus is not None and not (np.isscalar(modulus) and np.isfinite(modulus)
+                                    and modulus > 0):
+        raise InputError("modulus", modulus, "must be a Young's modulus > 0, Pa (None: "
+                                             "the paper's relaxation)")
     p = pose(sk, q)
     warnings = list(check_rom(sk, p.q, strict=strict))
     supports = tuple(supports)

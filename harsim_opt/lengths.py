@@ -6,7 +6,8 @@ sizes (depths, widths, thicknesses, a crate's edges) and positions (in the world
 are refused outside these bounds, and the message asks "did you give cm?" where the
 value read in cm would be plausible. The bounds are sanity bounds, not ergonomic
 limits (model assumption: no workplace item is higher than 2.5 m, larger than 3 m, or
-farther than 5 m from the person).
+farther than 5 m from the person; no body dimension, a person's own segment length or
+height, exceeds 2.5 m).
 """
 
 from __future__ import annotations
@@ -22,9 +23,11 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "height": (0.0, 2.5),
     "size": (0.0, 3.0),
     "position": (-5.0, 5.0),
+    "body": (0.0, 2.5),
 }
 
-_NOUN = {"height": "a height", "size": "a size", "position": "a position"}
+_NOUN = {"height": "a height", "size": "a size", "position": "a position",
+         "body": "a body dimension"}
 
 
 def _values(value) -> list[float] | None:

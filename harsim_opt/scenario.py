@@ -59,7 +59,7 @@ from .body.skeleton import DOF_INDEX, LEVELS
 from .constants import GRAVITY
 from .errors import InputError, PostureWarning, distances_text
 from .lengths import implausible
-from .loads.model import PointLoad, Support
+from .loads.model import MAX_FORCE_N, MAX_MOMENT_NM, MAX_POINT_M, PointLoad, Support
 from .names import SEGMENTS
 from .pressure import MODELS
 from .pressure import pressure_model as model_named
@@ -74,11 +74,6 @@ _SUPPORT = {"segment", "kind", "point", "point_m", "direction", "directions", "m
             "stiffness_N_per_m", "gap_m", "label", "friction", "push", "max_force_N"}
 _OPTIONS = {"pressure_model", "dynamic", "strict", "feet_on_floor", "modulus_Pa"}
 BASES = ("standing", "sitting", "sitting_erect")
-#: Sanity bounds of loads and points in a scenario file (larger values are typing errors
-#: that would overflow the model rather than loads a person meets): N, N·m, m.
-MAX_FORCE_N = 1.0e5
-MAX_MOMENT_NM = 1.0e4
-MAX_POINT_M = 10.0
 #: Sanity bound of the angles of an explicit posture, deg: beyond a full turn an angle is
 #: a typing error, not a posture past its range (which is a warning).
 MAX_ANGLE_DEG = 360.0

@@ -82,3 +82,20 @@ def test_study_parts_built_in_code_are_checked_like_a_file():
         dataclasses.replace(v, name="table") for v in study.variables))
     with pytest.raises(h.InputError, match=r"unknown reference \$\{table_height\}"):
         h.run_study(renamed)
+
+
+def test_inputs_given_in_code_are_checked_as_in_a_file():
+    sk = h.build_skeleton(h.Subject("male", 1.75, 78))
+    q = sk.neutral["standing"]
+    bad = [(lambda: h.Subject("male", 1.75, 80, segment_lengths={"thigh": 45}),
+            "did you give cm? 45 cm is 0.45 m"),
+           (lambda: h.PointLoad("hand_l", [0, 0, -1e9]), "load.force = [0, 0, -1000000000.0]"),
+           (lambda: h.PointLoad("hand_l", [0, 0, -10], point=[50, 0, 0]),
+            "must lie within +-10 (a sanity bound)"),
+           (lambda: h.evaluate(sk, q, dynamic="yes"), "dynamic = 'yes': must be True or False"),
+           (lambda: h.evaluate(sk, q, modulus=-1), "modulus = -1: must be a Young's modulus"),
+           (lambda: h.evaluate(sk, q).peak_idp(["L4L5"]), "levels = 'L4L5': must be spinal")]
+    for make, message in bad:
+        with pytest.raises(h.InputError) as info:
+            make()
+        assert message in str(info.value)

@@ -310,7 +310,8 @@ def test_implausible_lengths_without_a_cm_reading_get_the_bound_only():
         Table(height=700)  # 7 m in cm too: no hint
     assert "did you give cm" not in info.value.allowed
     assert "at most 2.5 m" in info.value.allowed
-    assert BOUNDS == {"height": (0.0, 2.5), "size": (0.0, 3.0), "position": (-5.0, 5.0)}
+    assert BOUNDS == {"height": (0.0, 2.5), "size": (0.0, 3.0), "position": (-5.0, 5.0),
+                      "body": (0.0, 2.5)}
     assert implausible(2.5, "height") is None and implausible(-5, "position") is None
     assert implausible(3.0, "size") is None and implausible(3.01, "size") is not None
     # a small excess is not a cm typo (3 m is not "3 cm"); a negative height names 0

@@ -25,6 +25,7 @@ from scipy.special import ndtri  # the standard normal quantile, as scipy.stats.
 
 from harsim_opt.anthropometry import _data
 from harsim_opt.errors import InputError
+from harsim_opt.lengths import implausible
 
 #: Canonical sexes and the spellings accepted for them (case-insensitive).
 SEX_ALIASES: dict[str, str] = {
@@ -222,6 +223,9 @@ class Subject:
                         or not math.isfinite(float(length)) or float(length) <= 0.0:
                     raise InputError(f"segment_lengths[{name!r}]", length,
                                      "must be a positive finite length in m")
+                wrong = implausible(float(length), "body")
+                if wrong:
+                    raise InputError(f"segment_lengths[{name!r}]", length, wrong)
                 clean[name] = float(length)
             s(self, "segment_lengths", MappingProxyType(clean))
 

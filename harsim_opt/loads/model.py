@@ -29,12 +29,21 @@ SUPPORT_KINDS = ("rigid", "elastic", "contact")
 _INDEPENDENT = 1e-6
 
 
-def _vector(value, name: str) -> np.ndarray:
+#: Sanity bounds of loads and points (larger values are typing errors that would overflow
+#: the model rather than loads a person meets): N, N·m, m.
+MAX_FORCE_N = 1.0e5
+MAX_MOMENT_NM = 1.0e4
+MAX_POINT_M = 10.0
+
+
+def _vector(value, name: str, limit: float | None = None) -> np.ndarray:
     v = np.asarray(value, dtype=float)
     if v.shape[-1:] != (3,) or v.ndim > 2:
         raise InputError(name, value, "must be a 3-vector [x, y, z] (or one per posture)")
     if not np.all(np.isfinite(v)):
         raise InputError(name, value, "must contain finite numbers")
+    if limit is not None and np.abs(v).max() > limit:
+        raise InputError(name, value, f"must lie within +-{limit:g} (a sanity bound)")
     return v
 
 
@@ -57,10 +66,10 @@ class PointLoad:
 
     def __post_init__(self):
         _segment(self.segment, "load.segment")
-        object.__setattr__(self, "force", _vector(self.force, "load.force"))
-        object.__setattr__(self, "moment", _vector(self.moment, "load.moment"))
+        object.__setattr__(self, "force", _vector(self.force, "load.force", MAX_FORCE_N))
+        object.__setattr__(self, "moment", _vector(self.moment, "load.moment", MAX_MOMENT_NM))
         if not isinstance(self.point, str):
-            object.__setattr__(self, "point", _vector(self.point, "load.point"))
+            object.__setattr__(self, "point", _vector(self.point, "load.point", MAX_POINT_M))
 
 
 def _finite(value) -> bool:
