@@ -99,3 +99,22 @@ def test_inputs_given_in_code_are_checked_as_in_a_file():
         with pytest.raises(h.InputError) as info:
             make()
         assert message in str(info.value)
+
+
+def test_a_study_run_from_code_shows_progress_and_plain_values(capsys):
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_study import GOOD
+
+    study = h.parse_study(GOOD.replace('kind = "sweep"', 'kind = "optimize"'), "s.toml")
+    result = h.run_study(study, executor="local", progress=True)
+    assert "table_test" in capsys.readouterr().err  # the bar, though not on a terminal
+    best = result.info["optimisations"][0]["best"]
+    assert isinstance(best["table_height"], float) and best == {
+        k: v for k, v in result.best.items() if k in best}
+    sweep = h.run_study(h.parse_study(GOOD.replace("points = 5", "points = 8"), "s.toml"),
+                        executor="local")  # 0.6 to 1.3 m: 0.1 m apart
+    assert sorted(set(sweep.table["table_height"])) == [0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2,
+                                                        1.3]
+    assert not capsys.readouterr().err  # progress=False: quiet

@@ -80,7 +80,7 @@ def run_and_report(study, args) -> int:
         result = run_study(study, executor=args.executor, workers=args.workers,
                            address=args.scheduler, reduced=args.reduced,
                            results_path=stem, fresh=args.fresh,
-                           progress=not args.quiet)
+                           progress=False if args.quiet else None)
     except KeyboardInterrupt:
         print(f"harsim-opt run: interrupted; finished chunks are kept in {stem}.parts: run "
               "the same command again to resume", file=sys.stderr)

@@ -56,6 +56,13 @@ CONSTRAINT_DEFAULTS = {
 }
 
 
+def _decimal(x: float) -> float:
+    """A grid value without the float noise of its arithmetic (0.8, not
+    0.7999999999999999): 12 significant digits, far below any design's resolution, so
+    that the same grid written another way gives the same values (and case ids)."""
+    return float(f"{x:.12g}")
+
+
 def _choice(field_: str, value, allowed: tuple) -> None:
     if value not in allowed:
         raise InputError(field_, value, f"must be one of {', '.join(map(str, allowed))}")
@@ -149,9 +156,9 @@ class Variable:
             return values
         if self.points is None and self.step:
             n = int(math.floor(self.span / self.step + 1e-9)) + 1
-            return [self.lower + i * self.step for i in range(n)]
+            return [_decimal(self.lower + i * self.step) for i in range(n)]
         n = self.points or points or 11
-        return [self.upper if i == n - 1 else self.lower + i * self.span / (n - 1)
+        return [self.upper if i == n - 1 else _decimal(self.lower + i * self.span / (n - 1))
                 for i in range(n)]
 
     def grid_size(self, points: int | None = None) -> int:

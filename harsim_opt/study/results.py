@@ -231,7 +231,8 @@ def _best_row(frame: pd.DataFrame, value: str = "objective_MPa"):
     return ok.loc[ok[value].astype(float).idxmin()]
 
 
-def _plain(value):
+def plain(value):
+    """A design or table value as a plain Python number, bool or text (JSON-ready)."""
     if isinstance(value, (np.integer,)):
         return int(value)
     if isinstance(value, (np.floating,)):
@@ -247,7 +248,7 @@ def best_common(designs: pd.DataFrame, study) -> dict | None:
     row = _best_row(designs)
     if row is None:
         return None
-    out = {n: _plain(row[n]) for n in study.names}
+    out = {n: plain(row[n]) for n in study.names}
     out["objective_MPa"] = float(row["objective_MPa"])
     out["worst_person"] = str(row["worst_person"])
     return out
@@ -354,7 +355,7 @@ def per_person(table: pd.DataFrame, study, best: Mapping | None) -> list[dict]:
                  "n_failed": int(rows["failed"].sum())}
         row = _best_row(rows)
         if row is not None:
-            entry["best"] = {n: _plain(row[n]) for n in names}
+            entry["best"] = {n: plain(row[n]) for n in names}
             entry["objective_MPa"] = float(row["objective_MPa"])
             entry["peak_level"] = str(row["peak_level"])
             if len(names) == 1 and study.variables[0].kind == "continuous":
@@ -419,8 +420,8 @@ def sensitivity(designs: pd.DataFrame, study, best: Mapping | None) -> pd.DataFr
             continue
         rec["n"] = int(len(f))
         rec["range_MPa"] = float(np.max(f) - np.min(f))
-        rec["lowest_at"] = _plain(x[int(np.argmin(f))])
-        rec["highest_at"] = _plain(x[int(np.argmax(f))])
+        rec["lowest_at"] = plain(x[int(np.argmin(f))])
+        rec["highest_at"] = plain(x[int(np.argmax(f))])
         rows.append(rec)
     return pd.DataFrame(rows, columns=cols)
 
@@ -557,7 +558,7 @@ class StudyResult:
 def _records(df: pd.DataFrame) -> list[dict]:
     out = []
     for rec in df.to_dict("records"):
-        out.append({k: (None if isinstance(v, float) and not np.isfinite(v) else _plain(v))
+        out.append({k: (None if isinstance(v, float) and not np.isfinite(v) else plain(v))
                     for k, v in rec.items()})
     return out
 
@@ -610,7 +611,7 @@ class ResultStore:
             except (OSError, ValueError):  # a foreign or damaged file: recompute its rows
                 continue
             for rec in df.to_dict("records"):
-                rows.setdefault(str(rec["case_id"]), {k: _plain(v) for k, v in rec.items()})
+                rows.setdefault(str(rec["case_id"]), {k: plain(v) for k, v in rec.items()})
         return rows
 
     def flush(self, rows: Sequence[Mapping], study) -> None:

@@ -55,6 +55,7 @@ from .results import (
     case_id,
     derive,
     design_key,
+    plain,
     to_frame,
     write_table,
 )
@@ -206,7 +207,7 @@ def _search(prob: _Problem, study, fixed: dict) -> dict:
             raise _Spent
         return prob.values(designs)
 
-    info: dict = {"fixed": {k: canonical(v) for k, v in fixed.items()}}
+    info: dict = {"fixed": {k: plain(v) for k, v in fixed.items()}}
     try:
         _optimise(values, design, nums, m, prob, fixed, info)
     except _Spent:
@@ -312,7 +313,7 @@ def run_optimize(task: Mapping) -> tuple[list[dict], dict]:
             prob.values([{n: fixed[n] for n in study.names}])
     best, value = prob.best()
     info = {"source": task["source"], "searches": searches, "evaluations": prob.nfev,
-            "best": None if best is None else {k: canonical(v) for k, v in best.items()},
+            "best": None if best is None else {k: plain(v) for k, v in best.items()},
             "objective_MPa": None if not np.isfinite(value) else float(value)}
     return prob.rows, info
 
@@ -335,11 +336,12 @@ def sensitivity_designs(study, best: Mapping) -> list[dict]:
 # --------------------------------------------------------------------------- running
 
 
-def _progress(total: int, enabled: bool, desc: str, unit: str):
+def _progress(total: int, enabled: bool | None, desc: str, unit: str):
+    """A tqdm bar on stderr: ``enabled`` True always, None only on a terminal."""
     from tqdm import tqdm
 
-    return tqdm(total=total, disable=not enabled or not sys.stderr.isatty(), desc=desc,
-                unit=unit, leave=False)
+    shown = enabled or (enabled is None and sys.stderr.isatty())
+    return tqdm(total=total, disable=not shown, desc=desc, unit=unit, leave=False)
 
 
 def _run_chunks(study, designs, source, cache, ex, store, progress) -> list[dict]:
@@ -408,7 +410,7 @@ def _run_optimize(study, cache, ex, store, progress) -> tuple[list[dict], dict]:
     common = infos[0]["best"]
     if common is not None:
         best = next({n: r[n] for n in study.names} for r in results[0][0]
-                    if design_key(r, study.names) == tuple(common[n] for n in study.names))
+                    if design_key(r, study.names) == design_key(common, study.names))
         extra = sensitivity_designs(study, best)
         if extra:
             rows += _run_chunks(study, extra, "sensitivity", cache, ex, store, False)
@@ -418,7 +420,7 @@ def _run_optimize(study, cache, ex, store, progress) -> tuple[list[dict], dict]:
 def run_study(study, *, executor: str = "auto", workers: int | None = None,
               address: str | None = None, reduced: bool = False,
               results_path: str | Path | None = None, fresh: bool = False,
-              progress: bool = False) -> StudyResult:
+              progress: bool | None = False) -> StudyResult:
     """Run a study; returns its :class:`~harsim_opt.study.results.StudyResult`.
 
     Parameters
@@ -436,8 +438,9 @@ def run_study(study, *, executor: str = "auto", workers: int | None = None,
         chunks are flushed to ``<path>.parts/`` while running; rows already there (or in
         ``<path>.parquet`` from an earlier run of the same study) are reused by case id
         unless ``fresh`` (``info['reused']`` counts them).
-    progress : bool
-        Show a progress bar (only on a terminal).
+    progress : bool or None
+        Show a progress bar on stderr: True always (a notebook, a log), None only on a
+        terminal (``harsim-opt run``), False never.
     """
     check_template(Reader(study.source or "<study>", study.text), study)  # built in code too
     if reduced and not study.is_reduced:
