@@ -5,7 +5,8 @@ SI units throughout: m, kg, N, N·m, Pa, rad.
 
 from __future__ import annotations
 
-#: Standard gravity, m/s², acting along the world -z axis (design convention).
+#: Gravitational acceleration, m/s², acting along the world -z axis (design convention):
+#: standard gravity (9.80665) rounded as the paper's loads are (98.1 N for 10 kg).
 GRAVITY = 9.81
 
 #: Poisson's ratio of the spine material, as the seed paper (Guerra et al., HARSIM,

@@ -47,6 +47,38 @@ def test_equilibrium_random_postures_loads_supports(seed):
     assert np.all(ev.equilibrium_residual < 1e-9)
 
 
+@pytest.mark.parametrize("dynamic", [False, True])
+def test_whole_body_balance_from_the_inputs_and_the_reported_supports(dynamic):
+    """Weights, applied loads and the reported support reactions (backrest, a sticking
+    seat, the feet) balance, forces and moments about the origin, computed from the
+    segment masses, centres of mass and the loads alone (not the evaluator's residual);
+    a dynamic evaluation reports every reaction 1.2 times."""
+    from harsim_opt.body import landmark, pose
+
+    q = _reclined()
+    c, s = np.cos(np.radians(15)), np.sin(np.radians(15))
+    supports = [Support("T8", "contact", [[c, 0, s]], point=[-0.12, 0, 0]),
+                Support("pelvis", "contact", [[0, 0, 1.0]], point="seat_l", friction=0.5),
+                Support("pelvis", "contact", [[0, 0, 1.0]], point="seat_r", friction=0.5)]
+    load = PointLoad("hand_r", [20.0, -5.0, -60.0], "grip_r", [0.5, 0.0, 1.0])
+    ev = evaluate(SK, q, [load], supports, dynamic=dynamic)
+    p = pose(SK, q)
+    weight = -GRAVITY * SK.mass[:, None] * np.array([0.0, 0.0, 1.0])
+    grip = landmark(SK, p, "grip_r")[0]
+    scale = 1.2 if dynamic else 1.0
+    force = weight.sum(axis=0) + load.force
+    moment = (np.cross(p.com[0], weight).sum(axis=0) + np.cross(grip, load.force)
+              + load.moment)
+    assert len(ev.supports) == 5  # backrest, two seat points, two feet
+    for r in ev.supports:
+        force = force + r.force[0] / scale
+        moment = moment + r.moment[0] / scale + np.cross(r.point[0], r.force[0]) / scale
+    assert np.abs(force).max() < 1e-8 * SK.body_mass * GRAVITY
+    assert np.abs(moment).max() < 1e-8 * SK.body_mass * GRAVITY
+    seat = sum(r.force[0, 2] for r in ev.supports[1:3]) / scale
+    assert seat > 0.5 * SK.body_mass * GRAVITY  # the seat carries most of the body
+
+
 def _local(R, v):
     return np.einsum("nij,nj->ni", R, v)
 

@@ -19,14 +19,14 @@ from harsim_opt.pressure import (
 from harsim_opt.validation.paper import table3
 
 
-def test_harsim_model_reproduces_table3_within_0_02_mpa():
+def test_harsim_model_reproduces_table3_within_0_017_mpa():
     t = table3()  # every level bends forward (the crate in front): the printed signs
     # follow the paper's frames
     idp = intradiscal_pressure(t.axial_force_N.to_numpy(),
                                np.abs(t.bending_moment_Nm.to_numpy())) / 1e6
     err = np.abs(idp - t.intradiscal_pressure_MPa.to_numpy())
     assert t.level[0] == "L5/S1" and err[0] > 0.5  # the row that does not follow it
-    assert np.all(err[1:] < 0.02), err[1:].max()
+    assert np.all(err[1:] < 0.017), err[1:].max()  # as harsim_opt.pressure says
 
 
 def test_harsim_constants_are_the_least_squares_fit():
