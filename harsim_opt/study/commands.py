@@ -73,9 +73,11 @@ def _paths(study, out: str | None, reduced: bool) -> tuple[Path, Path]:
 def run_and_report(study, args) -> int:
     """Run a parsed study with the run options of ``args``; print and write the report."""
     from ..report.study import summary, violated_text, write_study_report
+    from .executors import check_executor
     from .runner import run_study
 
     html, stem = _paths(study, args.out, args.reduced)
+    check_executor(args.executor, args.workers, names=("--executor", "--workers"))
     try:
         result = run_study(study, executor=args.executor, workers=args.workers,
                            address=args.scheduler, reduced=args.reduced,

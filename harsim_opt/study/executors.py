@@ -150,16 +150,23 @@ def spawn_safe_main() -> bool:
         for q in "\"'")
 
 
+def check_executor(kind: str, workers: int | None, *,
+                   names: tuple[str, str] = ("executor", "workers")) -> None:
+    """An executor's name and worker count, checked; errors name them as ``names`` (the
+    command line passes its options' names)."""
+    if kind not in EXECUTORS:
+        raise InputError(names[0], kind, f"must be one of {', '.join(EXECUTORS)}")
+    if workers is not None and workers < 1:
+        raise InputError(names[1], workers, "must be at least 1")
+
+
 def make_executor(kind: str = "local", workers: int | None = None,
                   address: str | None = None, *, n_tasks: int = 0) -> Executor:
     """An executor by name. ``auto``: a process pool when there are at least four tasks
     and more than one CPU (or ``workers`` > 1) and the program can spawn workers
     (:func:`spawn_safe_main`), else local (with a warning where only the guard is
     missing)."""
-    if kind not in EXECUTORS:
-        raise InputError("--executor", kind, f"must be one of {', '.join(EXECUTORS)}")
-    if workers is not None and workers < 1:
-        raise InputError("--workers", workers, "must be at least 1")
+    check_executor(kind, workers)
     if kind == "auto":
         cpus = workers or os.cpu_count() or 1
         kind = "process" if n_tasks >= 4 and cpus > 1 else "local"
