@@ -24,9 +24,10 @@ SUBJECT_KEYS = ("sex", "stature_m", "mass_kg", "age_group", "stature_percentile"
 
 
 def read_text(path: Path) -> str:
-    """A study or scenario file's text; one that is not UTF-8 is an InputError."""
+    """A study or scenario file's text; one that is not UTF-8 is an InputError (a UTF-8
+    byte-order mark, as some Windows editors write, is dropped)."""
     try:
-        return path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
         raise InputError("file", str(path), f"must be UTF-8 text (byte {exc.start} is not)"
                          ) from None
@@ -57,6 +58,9 @@ def read_toml(text: str, source: str) -> dict:
     the line and its text, and what TOML expects there."""
     try:
         return tomllib.loads(text)
+    except RecursionError:
+        raise InputError("file", source, "is nested too deeply for TOML to read (lists or "
+                         "tables inside each other hundreds of times)") from None
     except tomllib.TOMLDecodeError as exc:
         message = str(exc)
         match = re.search(r"\(at line (\d+)", message)

@@ -139,6 +139,7 @@ SUBJECT = "[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n"
      "segment = 'hand_l'\nkind = 'rigid'\ndirection = [0, 0, 1]\nmoments = 5\n",
      ["support[0].moments = 5", "list of 3-vectors", "line 9"]),
     ("[subject]\nsex = 'male'\n", ["subject.stature_percentile", "is required", "line 1"]),
+    ("a = " + "[" * 500 + "]" * 500 + "\n", ["nested too deeply"]),
     (SUBJECT + "segment_lengths_m = { thigh = -1 }\n",
      ["subject.segment_lengths_m.thigh", "positive finite length", "line 5"]),
     (SUBJECT + "stature_percentile = 5\n",
@@ -194,6 +195,14 @@ def test_evaluate_bad_scenarios_exit_2(capsys, tmp_path, text, needles):
     assert str(path) in err
     for needle in needles:
         assert needle in err, (needle, err)
+
+
+def test_a_file_with_a_byte_order_mark_is_read(capsys, tmp_path):
+    """Some Windows editors start a UTF-8 file with a byte-order mark."""
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + (f"title = 'bom'\n{SUBJECT}").encode())
+    code, out, err = run(capsys, "evaluate", str(path))
+    assert code == 0 and out.startswith("bom"), err
 
 
 def test_a_body_part_may_rest_on_two_surfaces():

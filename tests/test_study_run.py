@@ -493,6 +493,49 @@ def test_results_written_atomically_and_resume_after_interrupt(tmp_path, monkeyp
     assert derive(s, read_table(stem.with_name("table_test.parquet"))).best == fresh.best
 
 
+def test_ctrl_c_stops_a_pooled_run_at_once_and_keeps_finished_chunks(tmp_path):
+    """Ctrl-C at a terminal (SIGINT to the process group) during a run on a process
+    pool: the command stops within seconds with status 130, without a traceback, names
+    the chunks it kept and leaves no worker behind. (Workers that took the interrupt
+    themselves could leave the pool waiting on them for ever.)"""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    stem = tmp_path / "ws"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harsim_opt.cli", "run", str(ROOT / "studies" /
+         "workstation_height.toml"), "--out", f"{stem}.html", "--executor", "process",
+         "--workers", "2", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, start_new_session=True)
+    parts = Path(f"{stem}.parts")
+    deadline = time.monotonic() + 240
+    while not list(parts.glob("*.parquet")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert list(parts.glob("*.parquet")), "no chunk finished in 240 s"
+    os.killpg(proc.pid, signal.SIGINT)
+    t0 = time.monotonic()
+    try:
+        out, err = proc.communicate(timeout=60)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL) if proc.poll() is None else None
+    assert time.monotonic() - t0 < 20
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    kept = len(list(parts.glob("*.parquet")))
+    assert f"{kept} finished chunk" in err and "run the same command again" in err
+    deadline = time.monotonic() + 10  # the session's workers end too
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.2)
+    else:
+        raise AssertionError("processes of the run are left behind")
+
+
 def test_interrupted_optimisation_keeps_its_evaluations_and_resumes(tmp_path, monkeypatch):
     """The population optimisation (one task) flushes each batch it evaluates: after an
     interruption its rows are on disk, and the rerun reuses them."""

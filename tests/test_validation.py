@@ -188,6 +188,17 @@ def test_a_folder_without_table2_cases_is_refused(tmp_path, capsys):
     assert code == 2 and "no case of Table 2" in err and "Traceback" not in err
 
 
+def test_a_case_given_twice_or_a_missing_folder_is_refused(tmp_path, capsys):
+    """A copied case file would count its case twice in every figure."""
+    for name in ("case01_relaxed_standing.toml", "case01_copy.toml"):
+        (tmp_path / name).write_text((CASES / "case01_relaxed_standing.toml").read_text())
+    assert main(["validate", "--cases", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "validation.case = 1: is also the case of case01_copy.toml" in err
+    assert main(["validate", "--cases", str(tmp_path / "nowhere")]) == 2
+    assert "nowhere': does not exist" in capsys.readouterr().err
+
+
 def test_validate_with_another_main_model(capsys):
     """--pressure-model chooses the model the cases are evaluated with and whose figures
     lead (sided: body lifting's extension moment on the abdominal wall); a model that does

@@ -27,6 +27,14 @@ from harsim_opt.anthropometry import _data
 from harsim_opt.errors import InputError
 from harsim_opt.lengths import implausible
 
+#: How far a person's own segment length may lie from the stature's value (model
+#: assumption: a plausibility bound, far wider than people's spread of lengths at one
+#: stature, not a measured limit).
+OWN_LENGTH_FACTORS = (0.6, 1.5)
+#: Shares of the stature the trunk (hip joints to C7/T1) may take with own lengths (the
+#: stature fractions give about 0.30; model assumption, a plausibility bound).
+TRUNK_SHARE = (0.15, 0.45)
+
 #: Canonical sexes and the spellings accepted for them (case-insensitive).
 SEX_ALIASES: dict[str, str] = {
     "male": "male", "m": "male", "man": "male",
@@ -228,6 +236,34 @@ class Subject:
                     raise InputError(f"segment_lengths[{name!r}]", length, wrong)
                 clean[name] = float(length)
             s(self, "segment_lengths", MappingProxyType(clean))
+            self._check_own_lengths()
+
+    def _check_own_lengths(self) -> None:
+        """Own lengths within a factor :data:`OWN_LENGTH_FACTORS` of what the stature
+        gives, and leaving the trunk (hip joints to C7/T1) :data:`TRUNK_SHARE` of the
+        stature: beyond, the body cannot be built (a spine of negative height) or is not
+        a person's."""
+        from .dimensions import dimensions, stature_fractions
+
+        H = self.stature_m
+        fractions = stature_fractions(self.sex)
+        lo, hi = OWN_LENGTH_FACTORS
+        for name, length in self.segment_lengths.items():
+            typical = fractions[name] * H
+            if not lo * typical <= length <= hi * typical:
+                raise InputError(f"segment_lengths[{name!r}]", length,
+                                 f"is implausible for a {H:.2f} m {self.sex}: the stature "
+                                 f"gives {typical:.3f} m, and own lengths may differ from "
+                                 f"it by a factor {lo:g} to {hi:g}")
+        d = dimensions(self)
+        trunk = d.cervicale_height - d.ankle_height - d.shank - d.thigh
+        lo, hi = TRUNK_SHARE
+        if not lo * H <= trunk <= hi * H:
+            given = ", ".join(f"{k} = {v:g}" for k, v in self.segment_lengths.items())
+            raise InputError("segment_lengths", given,
+                             f"leave {trunk:.3f} m from the hip joints to C7/T1 "
+                             "(cervicale_height - ankle_height - shank - thigh), where a "
+                             f"{H:.2f} m person has {lo * H:.2f} to {hi * H:.2f} m")
 
     def __hash__(self) -> int:
         lengths = tuple(sorted(self.segment_lengths.items())) if self.segment_lengths else None

@@ -84,8 +84,12 @@ def run_and_report(study, args) -> int:
                            results_path=stem, fresh=args.fresh,
                            progress=False if args.quiet else None)
     except KeyboardInterrupt:
-        print(f"harsim-opt run: interrupted; finished chunks are kept in {stem}.parts: run "
-              "the same command again to resume", file=sys.stderr)
+        parts = Path(f"{stem}.parts")
+        kept = len(list(parts.glob("*.parquet"))) if parts.is_dir() else 0
+        print("harsim-opt run: interrupted; " + (
+            f"{kept} finished chunk{'s are' if kept > 1 else ' is'} kept in {parts}: run "
+            "the same command again to resume" if kept else
+            "no chunk had finished: nothing was kept"), file=sys.stderr)
         return EXIT_INTERRUPTED
     if result.info["reused"] and not args.quiet:
         print(f"harsim-opt run: reused {result.info['reused']} earlier results; --fresh to "

@@ -38,14 +38,15 @@ class Executor:
         for i, task in enumerate(tasks):
             yield i, fn(task)
 
-    def close(self) -> None:
-        pass
+    def close(self, abort: bool = False) -> None:
+        """Release the workers; ``abort`` (an error or an interruption): at once, tasks
+        still running are dropped."""
 
     def __enter__(self) -> Executor:
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc) -> None:
+        self.close(abort=exc_type is not None)
 
     def describe(self) -> str:
         return "local (serial)"
@@ -53,6 +54,15 @@ class Executor:
 
 class LocalExecutor(Executor):
     """Serial execution in this process."""
+
+
+def _ignore_interrupts() -> None:
+    """A worker's start: Ctrl-C reaches the whole process group, and only the main
+    process handles it (it stops the workers; an interrupted worker could leave the pool
+    waiting on it for ever)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class ProcessExecutor(Executor):
@@ -65,7 +75,8 @@ class ProcessExecutor(Executor):
 
         self.workers = workers or os.cpu_count() or 1
         self._pool = ProcessPoolExecutor(max_workers=self.workers,
-                                         mp_context=multiprocessing.get_context("spawn"))
+                                         mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=_ignore_interrupts)
 
     def map_unordered(self, fn, tasks):
         from concurrent.futures import as_completed
@@ -74,12 +85,20 @@ class ProcessExecutor(Executor):
         try:
             for fut in as_completed(futures):
                 yield futures[fut], fut.result()
-        finally:
+        except GeneratorExit:  # the caller stopped early (not on Ctrl-C: see close)
             for fut in futures:
                 fut.cancel()
+            raise
 
-    def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+    def close(self, abort: bool = False) -> None:
+        if abort:  # Ctrl-C: stop the workers now (a running chunk's result would be
+            # dropped anyway); the pool then fails its futures itself (cancelling them
+            # first would make its manager thread raise)
+            for process in list(getattr(self._pool, "_processes", {}).values()):
+                process.terminate()
+            self._pool.shutdown(wait=True)
+        else:
+            self._pool.shutdown(wait=True, cancel_futures=True)
 
     def describe(self) -> str:
         return f"process pool, {self.workers} workers"
@@ -119,7 +138,7 @@ class DaskExecutor(Executor):
         finally:
             self._client.cancel(futures)
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         self._client.close()
         if self._cluster is not None:
             self._cluster.close()

@@ -200,7 +200,8 @@ def run_validation(folder: str | Path | None = None, *, main_model: str = "harsi
     pressure_model(main_model)
     folder = CASES_FOLDER if folder is None else Path(folder)
     if not folder.is_dir():
-        raise InputError("validation folder", str(folder), "must be a folder of case files")
+        raise InputError("validation folder", str(folder), "is not a folder of case files"
+                         if folder.exists() else "does not exist")
     files = sorted(folder.glob("*.toml"))
     if not files:
         raise InputError("validation folder", str(folder), "holds no .toml case files")
@@ -209,6 +210,17 @@ def run_validation(folder: str | Path | None = None, *, main_model: str = "harsi
     scenarios = [_with_model(load_scenario(path), main_model) for path in files]
     # every file and reading is read before any is evaluated: bad input fails at once
     readings_of = [read_alternatives(sc) if alternatives else [] for sc in scenarios]
+    seen: dict = {}
+    for path, scenario in zip(files, scenarios, strict=True):
+        meta = scenario.validation or {}
+        case = "thoracic" if meta.get("kind") == "thoracic" else meta.get("case")
+        if case != "thoracic" and case not in t2.index:
+            raise InputError(f"{path}: validation.case", case,
+                             f"must be a case of Table 2: {', '.join(map(str, t2.index))}")
+        if case in seen:
+            raise InputError(f"{path}: validation.case", case,
+                             f"is also the case of {seen[case].name}: each case once")
+        seen[case] = path
     for path, scenario, readings in zip(files, scenarios, readings_of, strict=True):
         meta = scenario.validation or {}
         sk = build_skeleton(scenario.subject)
@@ -223,9 +235,6 @@ def run_validation(folder: str | Path | None = None, *, main_model: str = "harsi
                               "peak_measured_levels_MPa": _peak(e, POLGA_LEVELS)[0]})
             continue
         case = meta.get("case")
-        if case not in t2.index:
-            raise InputError(f"{path}: validation.case", case,
-                             f"must be a case of Table 2: {', '.join(map(str, t2.index))}")
         areas = disc_areas(_vertebra_areas(scenario))
         row = {"case": int(case), "activity": t2.loc[case, "activity"], "file": path.name,
                "compression_N": float(ev.compression[0, k]),
