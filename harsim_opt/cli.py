@@ -100,6 +100,11 @@ def _cmd_evaluate(args) -> int:
     else:
         print(format_evaluation(ev, title=scenario.title or str(args.scenario),
                                 subject=scenario.subject.label))
+    if ev.warnings:  # also where the output goes to a file
+        n = len(ev.warnings)
+        print(f"harsim-opt evaluate: {n} warning{'s' if n > 1 else ''} (listed at the end "
+              f"of the {'JSON' if args.json else 'output'}; strict = true in [options] "
+              "makes range-of-motion and task warnings errors)", file=sys.stderr)
     if report:
         from .report.evaluation import write_evaluation_report
 

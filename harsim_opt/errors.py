@@ -65,6 +65,11 @@ class RangeOfMotionError(HarsimError):
     """A joint angle lies outside its range of motion (raised in strict mode only)."""
 
 
+class InfeasibleTaskError(HarsimError):
+    """The predicted posture misses the task (a target out of reach, balance lost):
+    raised in strict mode only; otherwise it is a warning of the evaluation."""
+
+
 @dataclass(frozen=True)
 class RangeOfMotionWarning:
     """One joint angle past its limit: a result carries a list of these.

@@ -127,7 +127,9 @@ class Reader:
     def choice(self, t: Mapping, key: str, where: str, options, default):
         v = t.get(key, default)
         if v not in options:
-            self.fail(f"{where}.{key}", v, f"must be one of {', '.join(map(str, options))}")
+            named = ", ".join(str(o) for o in options if o != "")
+            self.fail(f"{where}.{key}", v, f"must be one of {named}"
+                      + (" (or left out)" if "" in options else ""))
         return v
 
     def boolean(self, t: Mapping, key: str, where: str, default: bool) -> bool:

@@ -57,7 +57,13 @@ from .anthropometry import Subject
 from .body import Skeleton, build_skeleton, ground, set_arm_elevation, set_joints, set_spine_zones
 from .body.skeleton import DOF_INDEX, LEVELS
 from .constants import GRAVITY
-from .errors import InputError, PostureWarning, distances_text
+from .errors import (
+    InfeasibleTaskError,
+    InputError,
+    PostureWarning,
+    RangeOfMotionError,
+    distances_text,
+)
 from .lengths import implausible
 from .loads.model import MAX_FORCE_N, MAX_MOMENT_NM, MAX_POINT_M, PointLoad, Support
 from .names import SEGMENTS
@@ -74,6 +80,9 @@ _SUPPORT = {"segment", "kind", "point", "point_m", "direction", "directions", "m
             "stiffness_N_per_m", "gap_m", "label", "friction", "push", "max_force_N"}
 _OPTIONS = {"pressure_model", "dynamic", "strict", "feet_on_floor", "modulus_Pa"}
 BASES = ("standing", "sitting", "sitting_erect")
+#: Sanity bounds of a given effective Young's modulus, Pa (soft tissue to steel: beyond
+#: them a value is a typing error, not a spine).
+MODULUS_RANGE_PA = (1.0e3, 1.0e12)
 #: Sanity bound of the angles of an explicit posture, deg: beyond a full turn an angle is
 #: a typing error, not a posture past its range (which is a warning).
 MAX_ANGLE_DEG = 360.0
@@ -176,7 +185,8 @@ def scenario_from_dict(data: dict, r: _Reader | None = None) -> Scenario:
                                    d["pressure_model"]),
         **{key: r.boolean(opt, key, "options", d[key])
            for key in ("dynamic", "strict", "feet_on_floor")},
-        "modulus": (r.number(opt, "modulus_Pa", "options", positive=True)
+        "modulus": (r.number(opt, "modulus_Pa", "options", minimum=MODULUS_RANGE_PA[0],
+                             maximum=MODULUS_RANGE_PA[1])
                     if "modulus_Pa" in opt else None),
     }
     task = workplace = None
@@ -377,6 +387,16 @@ def _line_of(text: str, value) -> int | None:
     return None
 
 
+def _where(scenario: Scenario, section: str) -> str:
+    """``file, [section] (line N): `` of a scenario read from a file, for errors found
+    only when it is evaluated; empty for one built in code."""
+    if not scenario.source:
+        return ""
+    line = next((i for i, ln in enumerate(scenario.text.splitlines(), 1)
+                 if ln.strip().startswith(f"[{section}")), None)
+    return f"{scenario.source}, [{section}]" + (f" (line {line})" if line else "") + ": "
+
+
 def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
                       pressure_model: str | None = None, predictor=None, start=None):
     """Evaluate a scenario (``harsim-opt evaluate``); returns ``(Evaluation, q)``.
@@ -411,10 +431,12 @@ def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
                 "balance_margin": float(pred.balance_margin), "active": list(pred.active)}
         if not pred.feasible:
             far = {k: v for k, v in pred.target_distance.items() if v > 1e-3}
-            notes.append(PostureWarning(
-                f"the task is not fully feasible ({pred.status}; remaining target distance "
-                f"{distances_text(far)}; balance margin {pred.balance_margin:.3f} m; active: "
-                f"{', '.join(pred.active)})"))
+            text = (f"the task is not fully feasible ({pred.status}; remaining target "
+                    f"distance {distances_text(far)}; balance margin "
+                    f"{pred.balance_margin:.3f} m; active: {', '.join(pred.active)})")
+            if opt["strict"]:
+                raise InfeasibleTaskError(f"{_where(scenario, 'task')}{text} (strict mode)")
+            notes.append(PostureWarning(text))
         elif not pred.converged:
             notes.append(PostureWarning(
                 f"the posture prediction stopped before it converged ({pred.status}, "
@@ -422,9 +444,14 @@ def evaluate_scenario(scenario: Scenario, skeleton: Skeleton | None = None, *,
                 "be the least uncomfortable one"))
     else:
         q = scenario_posture(sk, scenario.posture)
-    ev = evaluate(sk, q, loads, supports, feet_on_floor=feet,
-                  pressure_model=opt["pressure_model"], dynamic=opt["dynamic"],
-                  strict=opt["strict"], modulus=opt["modulus"])
+    try:
+        ev = evaluate(sk, q, loads, supports, feet_on_floor=feet,
+                      pressure_model=opt["pressure_model"], dynamic=opt["dynamic"],
+                      strict=opt["strict"], modulus=opt["modulus"])
+    except RangeOfMotionError as exc:
+        raise RangeOfMotionError(
+            f"{_where(scenario, 'task' if scenario.task is not None else 'posture')}{exc}"
+        ) from None
     if info is not None:
         ev = dataclasses.replace(ev, warnings=ev.warnings + tuple(notes), prediction=info)
     return ev, q

@@ -140,6 +140,7 @@ SUBJECT = "[subject]\nsex = 'male'\nstature_m = 1.7\nmass_kg = 70\n"
      ["support[0].moments = 5", "list of 3-vectors", "line 9"]),
     ("[subject]\nsex = 'male'\n", ["subject.stature_percentile", "is required", "line 1"]),
     ("a = " + "[" * 500 + "]" * 500 + "\n", ["nested too deeply"]),
+    (SUBJECT + "[options]\nmodulus_Pa = 1e300\n", ["options.modulus_Pa", "<= 1e+12", "line 6"]),
     (SUBJECT + "segment_lengths_m = { thigh = -1 }\n",
      ["subject.segment_lengths_m.thigh", "positive finite length", "line 5"]),
     (SUBJECT + "stature_percentile = 5\n",
@@ -195,6 +196,27 @@ def test_evaluate_bad_scenarios_exit_2(capsys, tmp_path, text, needles):
     assert str(path) in err
     for needle in needles:
         assert needle in err, (needle, err)
+
+
+def test_strict_mode_makes_range_and_task_warnings_errors_named_in_the_file(capsys,
+                                                                          tmp_path):
+    """Without strict mode an elbow bent backwards and a target under the floor are
+    warnings (and stderr says so, for output sent to a file); with it, errors naming the
+    file and the section."""
+    bent = tmp_path / "bent.toml"
+    bent.write_text(SUBJECT + "[posture]\njoints_deg = { elbow_flexion_l = -60 }\n")
+    code, out, err = run(capsys, "evaluate", str(bent))
+    assert code == 0 and "1 warning (listed at the end of the output" in err
+    bent.write_text(bent.read_text() + "[options]\nstrict = true\n")
+    code, out, err = run(capsys, "evaluate", str(bent))
+    assert code == 2 and "Traceback" not in err
+    assert f"{bent}, [posture] (line 5): posture 0: elbow_l elbow_flexion = -60.0 deg" in err
+    floor = tmp_path / "floor.toml"
+    floor.write_text(STANDING.read_text().replace("[0.35, 0.12, 0.96]", "[0.35, 0.12, -0.5]")
+                     + "\n[options]\nstrict = true\n")
+    code, out, err = run(capsys, "evaluate", str(floor))
+    assert code == 2 and f"{floor}, [task]" in err and "not fully feasible" in err
+    assert "grip_l 64" in err and "(strict mode)" in err
 
 
 def test_a_file_with_a_byte_order_mark_is_read(capsys, tmp_path):

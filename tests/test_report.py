@@ -449,3 +449,15 @@ def test_summary_warns_of_a_sharp_rise_next_to_a_best():
 def test_summary_says_the_objective_sees_the_spine_only_beside_the_guidance():
     r = _synthetic({"female P5": {0.7: 0.5, 0.8: 0.6}, "male P95": {0.7: 0.7, 0.8: 0.6}})
     assert "The optimiser sees the spine only" in _summary(r)
+
+
+def test_a_work_surface_in_cm_is_set_beside_elbow_height_in_cm():
+    """A work-surface height variable in cm (or mm) is compared with elbow height as a
+    length, not as metres (95 read as 95 m was 9395 cm above the elbow)."""
+    from harsim_opt.report.study import _band_text
+    from harsim_opt.study import Variable
+
+    for unit, value in (("m", 0.95), ("cm", 95), ("mm", 950)):
+        v = Variable("table_height", "continuous", 0.0, 2000.0, unit=unit,
+                     role="work_surface_height", work=("light",))
+        assert _band_text(v, value, 1.05).startswith("10 cm below elbow height"), unit

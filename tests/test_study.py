@@ -329,6 +329,15 @@ BAD = [
      "method.points", 25, "must be <= 20000"),
     ("reduced run not reduced", GOOD + "[reduced]\npoints = 20000\n",
      "reduced.points", 27, "must be <= 20"),
+    ("work surface in degrees", GOOD.replace('unit = "m"', 'unit = "deg"\nrole = '
+                                             '"work_surface_height"'),
+     "variables.table_height.unit", 21, "must be a length unit for a work_surface_height"),
+    ("unknown role", GOOD.replace('unit = "m"', 'unit = "m"\nrole = "xyz"'),
+     "variables.table_height.role", 22, "must be one of work_surface_height (or left out)"),
+    ("blank person label", GOOD.replace('people = ["female P5", "male P95"]',
+                                        '[[population.person]]\nsex = "male"\n'
+                                        'stature_percentile = 50\nlabel = " "'),
+     "population.person[0].label", 9, "must name the person (or be left out: 'male P50')"),
     ("reduced run of someone else", GOOD + '[reduced]\npeople = ["male P50"]\n',
      "reduced.people", 27, "is not a person of the population; the quick run checks the "
                            "study's own people: female P5, male P95"),

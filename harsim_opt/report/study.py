@@ -19,7 +19,7 @@ import pandas as pd
 
 from ..constants import NEAR_BEST
 from ..names import LEVELS
-from ..study.model import ordinal
+from ..study.model import LENGTH_UNITS_M, ordinal
 from . import guidance
 from .page import Heading, Paragraph, Table, build_page
 
@@ -66,6 +66,9 @@ def _surface_vars(study):
 
 
 def _band_text(v, height: float, elbow: float) -> str:
+    """Where a work-surface height (in the variable's unit) lies against elbow height (m)
+    and the published bands."""
+    height = float(height) * LENGTH_UNITS_M[v.unit or "m"]
     checks = guidance.check(height, elbow, v.work)
     inside = [f"{c['source']} {c['work']}" for c in checks if c["inside"]]
     offset = (height - elbow) * 100

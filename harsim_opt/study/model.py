@@ -27,6 +27,11 @@ REDUCED_POPSIZE = 5
 REDUCED_PRESCAN = 5
 REDUCED_XATOL = 0.01
 
+#: Units a variable's values may be labelled with (a label: the scenario takes the values
+#: as written, its fields carry their unit in their name, ``_m``, ``_deg``, so a variable
+#: in cm feeds a field in m as ``"${x} / 100"``), and the length units in m.
+UNITS = ("m", "cm", "mm", "deg", "kg", "N", "s")
+LENGTH_UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 #: The choices of a study's parts (a study file's ``type``, ``aggregate``, ``kind``, ...).
 VARIABLE_TYPES = ("continuous", "integer", "categorical")
 MEASURES = ("peak_idp",)

@@ -111,9 +111,11 @@ from .model import (
     ALGORITHMS,
     CONSTRAINT_DEFAULTS,
     CONSTRAINTS,
+    LENGTH_UNITS_M,
     MEASURES,
     METHODS,
     SAMPLINGS,
+    UNITS,
     VARIABLE_TYPES,
     Constraint,
     Method,
@@ -141,10 +143,6 @@ POPULATION_KEYS = ("sexes", "stature_percentiles", "mass_percentiles", "age_grou
 VARIABLE_KEYS = ("type", "min", "max", "unit", "label", "points", "step", "values", "value",
                  "when", "role", "work", "description")
 ROLES = ("work_surface_height",)
-#: Units a variable's values may be labelled with. A label only: the scenario takes the
-#: values as written (its fields carry their unit in their name, ``_m``, ``_deg``), so a
-#: variable in cm feeds a field in m as ``"${x} / 100"``.
-UNITS = ("m", "cm", "mm", "deg", "kg", "N", "s")
 WORK_KINDS = ("precision", "light", "heavy")
 OBJECTIVE_KEYS = ("measure", "levels", "aggregate", "percentile")
 METHOD_KEYS = ("kind", "seed", "algorithm", "prescan", "xatol", "maxiter", "popsize", "polish",
@@ -354,7 +352,11 @@ def _measured_people(r: _Reader, t: Mapping, w: str) -> tuple[list[Person], str 
     for i, p in enumerate(persons):
         where = f"{w}.person[{i}]"
         body = subject_from_table(r, p, where, extra=("label",))
-        people.append(Person(r.string(p, "label", where, body.label), body))
+        label = r.string(p, "label", where, body.label)
+        if not label.strip():
+            r.fail(f"{where}.label", label, "must name the person (or be left out: "
+                                            f"{body.label!r})")
+        people.append(Person(label.strip(), body))
     return people, "people given by their own measurements" if persons else None
 
 
@@ -412,6 +414,11 @@ def _variable_common(r: _Reader, spec: Mapping, where: str) -> dict:
                "written, which the scenario takes as they are (a variable in cm feeds a "
                'length in m as "${name} / 100")')
     common["role"] = r.choice(spec, "role", where, ("",) + ROLES, "")
+    if common["role"] == "work_surface_height" and common["unit"] not in (
+            "", *LENGTH_UNITS_M):
+        r.fail(f"{where}.unit", common["unit"], "must be a length unit for a "
+                                                f"work_surface_height: {', '.join(LENGTH_UNITS_M)}"
+                                                " (the report sets it beside elbow heights)")
     common["work"] = tuple(r.string_list(spec, "work", where, []))
     for w in common["work"]:
         if w not in WORK_KINDS:
