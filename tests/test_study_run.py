@@ -487,10 +487,18 @@ def test_results_written_atomically_and_resume_after_interrupt(tmp_path, monkeyp
     again = run_study(s, executor="local", results_path=stem)  # reuses the finished table
     assert again.info["reused"] == len(fresh.table)
     named = run_study(s, executor="local", results_path=f"{stem}.csv")  # the same files
-    assert named.info["reused"] == len(fresh.table)
+    assert named.info["reused"] == len(fresh.table) and "previous" not in named.info
     assert named.paths["csv"] == stem.with_name("table_test.csv")
     assert not list((tmp_path / "out").glob("*.csv.*"))
     assert derive(s, read_table(stem.with_name("table_test.parquet"))).best == fresh.best
+    coarse = dataclasses.replace(s, method=dataclasses.replace(s.method, points=2))
+    quick = run_study(coarse, executor="local", results_path=stem)
+    lost = len(fresh.table) - len(quick.table)  # a quick run over the full one's tables
+    assert lost > 0 and quick.info["previous"]["rows"] == lost
+    for suffix in (".csv", ".parquet"):
+        previous = read_table(stem.with_name(f"table_test.previous{suffix}"))
+        assert len(previous) == len(fresh.table)
+        assert len(read_table(stem.with_name(f"table_test{suffix}"))) == len(quick.table)
 
 
 def test_ctrl_c_stops_a_pooled_run_at_once_and_keeps_finished_chunks(tmp_path):

@@ -91,6 +91,11 @@ def run_and_report(study, args) -> int:
             "the same command again to resume" if kept else
             "no chunk had finished: nothing was kept"), file=sys.stderr)
         return EXIT_INTERRUPTED
+    previous = result.info.get("previous")
+    if previous:  # said even with --quiet: these files moved
+        print(f"harsim-opt run: the earlier tables held {previous['rows']} rows this run "
+              f"does not: kept as {previous.get('csv', '')} and {previous.get('parquet', '')}",
+              file=sys.stderr)
     if result.info["reused"] and not args.quiet:
         print(f"harsim-opt run: reused {result.info['reused']} earlier results; --fresh to "
               "recompute", file=sys.stderr)

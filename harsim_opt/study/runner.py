@@ -473,11 +473,36 @@ def run_study(study, *, executor: str = "auto", workers: int | None = None,
     table = table.drop_duplicates(subset="case_id", keep="first").reset_index(drop=True)
     info.update(method=m.kind, seed=m.seed, elapsed_s=time.perf_counter() - t0,
                 reused=int(table["case_id"].isin(list(cache)).sum()))
-    result = derive(study, table, info)
     if results_path is not None:
         csv = results_path.with_name(results_path.name + ".csv")
         parquet = results_path.with_name(results_path.name + ".parquet")
+        _keep_previous(csv, parquet, table, info)
+    result = derive(study, table, info)
+    if results_path is not None:
         write_table(table, csv, parquet)
         store.clear()
         result.paths.update(csv=csv, parquet=parquet)
     return result
+
+
+def _keep_previous(csv: Path, parquet: Path, table, info: dict) -> None:
+    """Before the run's tables replace earlier ones: if those hold rows this run does not
+    (a quick ``--reduced`` run written over a full one, another grid), move them to
+    ``<name>.previous.csv`` / ``.parquet`` (replacing an older pair) and say so in
+    ``info['previous']``: rows, paths. Nothing computed is lost."""
+    import pandas as pd
+
+    try:
+        old = pd.read_parquet(parquet, columns=["case_id"])["case_id"]
+    except Exception:  # no earlier table, or not one of ours: nothing to keep
+        return
+    lost = int((~old.isin(table["case_id"])).sum())
+    if not lost:
+        return
+    kept = {}
+    for path in (csv, parquet):
+        if path.exists():
+            target = path.with_name(path.name.replace(path.suffix, f".previous{path.suffix}"))
+            path.replace(target)
+            kept[path.suffix[1:]] = target
+    info["previous"] = {"rows": lost, **kept}
