@@ -500,6 +500,19 @@ def test_bad_cli_options(tmp_path, capsys):
                 "--no-run", "--out-study", str(tmp_path / "x.toml")]) == 2
     assert cli(["new", "--task", "workstation-height", "--population", "giant P5",
                 "--no-run", "--out-study", str(tmp_path / "x.toml")]) == 2
+    capsys.readouterr()
+    ws = ["new", "--task", "workstation-height", "--no-run"]
+    for argv, message in (
+            (["--out-study", str(tmp_path / "g.toml"), "--out", "g.txt"],
+             "--out = 'g.txt': must be an .html file name"),
+            (["--population", "female P5, female P5", "--out-study", str(tmp_path / "d.toml")],
+             "names female P5 twice"),
+            (["--out-study", str(tmp_path / "my study.toml")], "(give --name my_study)"),
+            (["--variable", "table_height=0.6:1.0", "--variable", "table_height=0.7:1.1",
+              "--out-study", str(tmp_path / "d.toml")], "table_height is given twice")):
+        assert cli(ws + argv) == 2
+        assert message in capsys.readouterr().err
+        assert not list(tmp_path.glob("[gdm]*.toml"))  # nothing written
 
 
 def test_example_studies_parse():

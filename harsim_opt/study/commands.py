@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -272,12 +273,16 @@ def _people(text: str, field: str = "--population") -> list[str] | None:
     labels = [s.strip() for s in text.split(",") if s.strip()]
     if not labels:
         raise InputError(field, text, 'give people such as "female P5, male P95"')
-    return [parse_person(s, field).label for s in labels]
+    people = [parse_person(s, field).label for s in labels]
+    twice = next((p for i, p in enumerate(people) if p in people[:i]), None)
+    if twice:
+        raise InputError(field, text, f"names {twice} twice: each person once")
+    return people
 
 
 def cmd_new(args: argparse.Namespace) -> int:
     """``harsim-opt new``: the guided study. Returns the exit status."""
-    from .parse import parse_study
+    from .parse import STUDY_NAME, parse_study
     from .templates import (
         DEFAULT_TASK,
         TASKS,
@@ -286,6 +291,10 @@ def cmd_new(args: argparse.Namespace) -> int:
         render_study,
     )
 
+    if args.out:  # checked before any question or file: the report's name
+        from ..report.io import html_path
+
+        html_path("--out", args.out)
     a = _Asker(sys.stdin)
     if a.tty and args.task is None:
         print("What is the task?")
@@ -306,6 +315,8 @@ def cmd_new(args: argparse.Namespace) -> int:
     overrides = {}
     for text in args.variable or []:
         name, spec = parse_variable_option(text, task)
+        if name in overrides:
+            raise InputError("--variable", text, f"{name} is given twice: give it once")
         overrides[name] = spec
     for v in task.variables:
         if v.name in overrides or args.variable:
@@ -326,6 +337,10 @@ def cmd_new(args: argparse.Namespace) -> int:
     path = Path(args.out_study) if args.out_study else Path("studies") / f"{name}.toml"
     if path.suffix != ".toml":
         raise InputError("--out-study", str(path), "must be a .toml file name")
+    if not re.fullmatch(STUDY_NAME, name):
+        raise InputError("--name" if args.name else "--out-study", args.name or str(path),
+                         "the study's name (default: the file's) must be a file-name-like "
+                         "word, letters, digits, _ . - (give --name my_study)")
     text = render_study(task_key, name=name, path=str(path), people=people,
                         variables=overrides, method=args.method)
     try:

@@ -150,6 +150,8 @@ METHOD_KEYS = ("kind", "seed", "algorithm", "prescan", "xatol", "maxiter", "pops
 REDUCED_KEYS = ("people", "points", "samples", "maxiter", "popsize", "prescan", "xatol",
                 "polish")
 
+#: What a study's name must look like (it names the report and the tables).
+STUDY_NAME = r"[A-Za-z0-9][A-Za-z0-9_.\-]*"
 #: Largest grid a study may ask for (design points per person).
 MAX_GRID = 20000
 #: Largest pre-scan of a one-variable optimisation (evaluations per person).
@@ -232,7 +234,7 @@ def parse_study(text: str, source: str = "<study>", *, default_name: str = "stud
     head = r.table(data, "study")
     r.keys(head, STUDY_KEYS, "study")
     name = r.string(head, "name", "study", default_name)
-    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.\-]*", name):
+    if not re.fullmatch(STUDY_NAME, name):
         r.fail("study.name", name, "must be a file-name-like word: letters, digits, _ . -")
     description = r.string(head, "description", "study", "").strip()
     population, note = _population(r, data)
