@@ -42,16 +42,27 @@ def _add_subject(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
 
+#: The ``subject`` command's options by the Subject fields they set (for its errors).
+_SUBJECT_OPTIONS = {"sex": "--sex", "stature_m": "--stature", "mass_kg": "--mass",
+                    "age_group": "--age-group", "stature_percentile": "--stature-percentile",
+                    "mass_percentile": "--mass-percentile"}
+
+
 def _subject_from_args(args):
     from .anthropometry import Subject
+    from .errors import InputError
 
-    subject = Subject.from_percentiles(args.sex, args.stature_percentile,
-                                       args.mass_percentile, args.age_group)
-    if args.stature is not None or args.mass is not None:
-        subject = Subject(subject.sex,
-                          args.stature if args.stature is not None else subject.stature_m,
-                          args.mass if args.mass is not None else subject.mass_kg,
-                          age_group=subject.age_group)
+    try:
+        subject = Subject.from_percentiles(args.sex, args.stature_percentile,
+                                           args.mass_percentile, args.age_group)
+        if args.stature is not None or args.mass is not None:
+            subject = Subject(subject.sex,
+                              args.stature if args.stature is not None else subject.stature_m,
+                              args.mass if args.mass is not None else subject.mass_kg,
+                              age_group=subject.age_group)
+    except InputError as exc:
+        raise InputError(_SUBJECT_OPTIONS.get(exc.field, exc.field), exc.value,
+                         exc.allowed) from None
     return subject
 
 
@@ -152,11 +163,13 @@ def _add_validate(p: argparse.ArgumentParser) -> None:
 
 @command("validate", "rerun the in-vivo validation: L4/L5 IDP of ten activities, thoracic case")
 def _cmd_validate(args) -> int:
+    from .pressure import pressure_model
     from .report.io import html_path
     from .validation.report import format_validation, write_validation_report
     from .validation.run import run_validation
 
     report = args.report and html_path("--report", args.report)
+    pressure_model(args.pressure_model, field="--pressure-model")
     result = run_validation(args.cases, main_model=args.pressure_model)
     print(json.dumps(result.to_dict(), indent=2) if args.json else format_validation(result))
     if report:  # after the table: a report that cannot be written loses nothing

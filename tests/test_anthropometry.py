@@ -244,8 +244,10 @@ def test_unknown_length_lists_allowed_names():
 
 # ---------------------------------------------------------------- masses
 
-subjects = st.builds(Subject, sex=st.sampled_from(["male", "female"]),
-                     stature_m=st.floats(0.5, 2.5), mass_kg=st.floats(20.0, 300.0))
+# people of any stature and body-mass index the model accepts (BMI_RANGE)
+subjects = st.builds(lambda sex, h, bmi: Subject(sex, h, bmi * h * h),
+                     st.sampled_from(["male", "female"]), st.floats(1.2, 2.2),
+                     st.floats(14.0, 60.0))
 
 
 @settings(max_examples=200, deadline=None)

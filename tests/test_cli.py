@@ -52,8 +52,8 @@ def test_subject_text_and_json(capsys):
 
 @pytest.mark.parametrize("argv,needle", [
     (["--sex", "robot"], "sex"),
-    (["--sex", "female", "--stature-percentile", "120"], "stature_percentile"),
-    (["--sex", "female", "--age-group", "10-19"], "age_group"),
+    (["--sex", "female", "--stature-percentile", "120"], "--stature-percentile"),
+    (["--sex", "female", "--age-group", "10-19"], "--age-group"),
     (["--sex", "male", "--stature", "-1.7"], "stature"),
     (["--sex", "male", "--mass", "0"], "mass"),
 ])
@@ -408,3 +408,17 @@ def test_evaluate_on_a_study_file_says_use_run(capsys):
     assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
     assert str(study) in err and "this is a study file" in err and "use harsim-opt run" in err
     assert "description" not in err  # not the whole [study] table as the value
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["subject", "--sex", "male", "--stature", "175", "--mass", "80"],
+     "--stature = 175.0: implausible: must lie in [0.5, 2.5] m (did you give cm? 175 cm"),
+    (["subject", "--sex", "male", "--stature", "0.55", "--mass", "290"],
+     "--mass = 290.0: with stature 0.55 m gives a body-mass index of 959"),
+    (["validate", "--pressure-model", "foo"], "--pressure-model = 'foo': must be one of"),
+    (["run", str(ROOT / "studies" / "workstation_height.toml"), "--scheduler", "tcp://x:1"],
+     "--scheduler = 'tcp://x:1': needs --executor dask"),
+])
+def test_command_line_errors_name_the_option(capsys, argv, message):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and message in err and "Traceback" not in err

@@ -212,7 +212,7 @@ def test_validate_with_another_main_model(capsys):
     assert by_case[10]["predicted_MPa"] < by_case[10]["predicted_by_model_MPa"]["harsim"]
     assert data["mae_MPa"] == data["models"]["sided"]["mae_MPa"]
     assert main(["validate", "--cases", str(CASES), "--pressure-model", "nope"]) == 2
-    assert "pressure_model = 'nope'" in capsys.readouterr().err
+    assert "--pressure-model = 'nope'" in capsys.readouterr().err
 
 
 def test_the_case_files_are_installed_with_the_package():

@@ -51,6 +51,9 @@ AGE_GROUPS: tuple[str, ...] = (
 #: wide guards against unit mistakes (cm for m, lb for kg), not population limits.
 STATURE_RANGE_M: tuple[float, float] = (0.5, 2.5)
 MASS_RANGE_KG: tuple[float, float] = (20.0, 300.0)
+#: Plausibility bounds of the body-mass index, kg/m² (a guard against a mass and a
+#: stature that cannot belong together; the population tables' P5-P95 span about 18-45).
+BMI_RANGE: tuple[float, float] = (10.0, 100.0)
 
 #: Percentiles printed in the NHANES tables, and their column names.
 TABULATED_PERCENTILES: tuple[float, ...] = (5.0, 10.0, 15.0, 25.0, 50.0, 75.0, 85.0, 90.0, 95.0)
@@ -102,8 +105,10 @@ def _check_quantity(field: str, value: object, bounds: tuple[float, float], unit
         raise InputError(field, value, f"must be a positive finite number of {unit}")
     v = float(value)
     if not bounds[0] <= v <= bounds[1]:
+        cm = (f" (did you give cm? {v:g} cm is {v / 100:g} m)"
+              if unit == "m" and bounds[0] <= v / 100 <= bounds[1] else "")
         raise InputError(field, value, f"implausible: must lie in [{bounds[0]:g}, "
-                                       f"{bounds[1]:g}] {unit}")
+                                       f"{bounds[1]:g}] {unit}{cm}")
     return v
 
 
@@ -211,6 +216,12 @@ class Subject:
         s(self, "age_group", _check_age_group(self.age_group))
         s(self, "stature_m", _check_quantity("stature_m", self.stature_m, STATURE_RANGE_M, "m"))
         s(self, "mass_kg", _check_quantity("mass_kg", self.mass_kg, MASS_RANGE_KG, "kg"))
+        bmi = self.mass_kg / self.stature_m**2
+        if not BMI_RANGE[0] <= bmi <= BMI_RANGE[1]:
+            raise InputError("mass_kg", self.mass_kg,
+                             f"with stature {self.stature_m:g} m gives a body-mass index of "
+                             f"{bmi:.0f} kg/m², not a person's (allowed {BMI_RANGE[0]:g} to "
+                             f"{BMI_RANGE[1]:g})")
         for field in ("stature_percentile", "mass_percentile"):
             value = getattr(self, field)
             if value is not None:

@@ -79,6 +79,9 @@ def run_and_report(study, args) -> int:
 
     html, stem = _paths(study, args.out, args.reduced)
     check_executor(args.executor, args.workers, names=("--executor", "--workers"))
+    if args.scheduler and args.executor != "dask":
+        raise InputError("--scheduler", args.scheduler, "needs --executor dask (a Dask "
+                         f"scheduler's address; the executor is {args.executor})")
     try:
         result = run_study(study, executor=args.executor, workers=args.workers,
                            address=args.scheduler, reduced=args.reduced,
