@@ -45,7 +45,7 @@ _TOML_HINTS = (
     ("Expected newline or end of document", "one key = value a line, and numbers written "
                                             "like 1.2 (not 1,2, 1. or 01)"),
     ("Expected '=' after a key", "each line is key = value, a [table] or a # comment"),
-    ("Unclosed array", "a list's [ is not closed with ]"),
+    ("Unclosed array", "a list's [ is not closed with ], or its items lack commas"),
     ("Unclosed inline table", "a { table } must close on the line it opens"),
     ("Expected ']'", "a [table] name is not closed with ]"),
     ("Unescaped '\\'", "a backslash in double quotes starts an escape: write \\\\ or put "

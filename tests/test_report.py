@@ -101,6 +101,8 @@ def test_write_atomic(tmp_path):
     assert path.read_text() == "two"  # untouched
     assert sorted(p.name for p in path.parent.iterdir()) == ["page.html"]  # no temp left
     assert oct(path.stat().st_mode & 0o777) != "0o600"
+    with pytest.raises(NotADirectoryError, match="sub/page.html is a file, not a folder"):
+        write_atomic(path / "deeper" / "x.html", "three")  # a file where a folder must be
 
 
 def test_guidance_bands():
