@@ -290,5 +290,13 @@ def test_a_skeleton_cannot_be_changed_through_its_arrays():
         sk.mass[0] = 1.0
     edited = sk.neutral["standing"].copy()
     edited[7] += 0.2  # a copy is the way
+    import pickle
+
+    for body in (sk, pickle.loads(pickle.dumps(sk))):  # a pool's worker unpickles it
+        for array in (body.tree.d, body.landmarks["grip_l"][1], body.neutral["sitting"]):
+            with pytest.raises(ValueError, match="read-only"):
+                array[0] = 1.0
+        with pytest.raises(TypeError):
+            body.neutral["standing"] = edited
     with pytest.raises(InputError, match="neutral posture = 'sit': must be one of standing"):
         sk.neutral["sit"]

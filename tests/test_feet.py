@@ -122,7 +122,8 @@ def _closest(force, moment, length):
             == (moment + np.cross(POINTS, force)).sum(0)]
     cons += [floor_rows(POINTS[k], SOLES[k]) @ cp.hstack([f[k], m[k]]) >= 0 for k in range(2)]
     cp.Problem(cp.Minimize(cp.sum_squares(f - force) + cp.sum_squares(m - moment) / length ** 2),
-               cons).solve(solver=cp.CLARABEL)
+               cons).solve(solver=cp.CLARABEL, tol_gap_abs=1e-11, tol_gap_rel=1e-11,
+                           tol_feas=1e-11)  # as tight as the code's QP (its 1e-3 check)
     return f.value, m.value
 
 

@@ -296,6 +296,28 @@ def test_auto_executor_runs_a_script_without_main_guard_in_process(tmp_path, gua
     assert ("if __name__ == \"__main__\"" in out.stderr) != guarded
 
 
+@pytest.mark.parametrize("tail, module, safe", [
+    ('if __name__=="__main__":\n    pass\n', False, True),     # no spaces
+    ("if '__main__' == __name__:\n    pass\n", False, True),   # the other way round
+    ('# if __name__ == "__main__":\nx = 1\n', False, False),  # a comment is no guard
+    ("x = 1\n", True, False),                                  # python -m, unguarded
+    ('if __name__ == "__main__":\n    pass\n', True, True),
+])
+def test_spawn_safe_main_reads_the_guard_from_the_main_module(tmp_path, tail, module, safe):
+    import subprocess
+    import sys
+
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "__init__.py").write_text("")
+    (tmp_path / "pkg" / "main.py").write_text(
+        "from harsim_opt.study.executors import spawn_safe_main\n"
+        "print(spawn_safe_main())\n" + tail)
+    argv = ["-m", "pkg.main"] if module else [str(tmp_path / "pkg" / "main.py")]
+    out = subprocess.run([sys.executable, *argv], capture_output=True, text=True,
+                         cwd=tmp_path, timeout=120)
+    assert out.stdout.split() == [str(safe)], out.stderr
+
+
 def test_dask_executor_gives_the_same_table(tmp_path):
     pytest.importorskip("distributed")
     s = study_2d("sweep", points=4, chunk_size=4)
@@ -495,10 +517,12 @@ def test_results_written_atomically_and_resume_after_interrupt(tmp_path, monkeyp
     quick = run_study(coarse, executor="local", results_path=stem)
     lost = len(fresh.table) - len(quick.table)  # a quick run over the full one's tables
     assert lost > 0 and quick.info["previous"]["rows"] == lost
-    for suffix in (".csv", ".parquet"):
+    for suffix in (".csv", ".parquet"):  # the rows only the earlier table held
         previous = read_table(stem.with_name(f"table_test.previous{suffix}"))
-        assert len(previous) == len(fresh.table)
+        assert len(previous) == lost
         assert len(read_table(stem.with_name(f"table_test{suffix}"))) == len(quick.table)
+    again = run_study(s, executor="local", results_path=stem)  # all reused, nothing lost
+    assert again.info["reused"] == len(fresh.table) and "previous" not in again.info
 
 
 def test_ctrl_c_stops_a_pooled_run_at_once_and_keeps_finished_chunks(tmp_path):
@@ -531,8 +555,8 @@ def test_ctrl_c_stops_a_pooled_run_at_once_and_keeps_finished_chunks(tmp_path):
         os.killpg(proc.pid, signal.SIGKILL) if proc.poll() is None else None
     assert time.monotonic() - t0 < 20
     assert proc.returncode == 130 and "Traceback" not in err, err
-    kept = len(list(parts.glob("*.parquet")))
-    assert f"{kept} finished chunk" in err and "run the same command again" in err
+    kept = len(list(parts.glob("part-*.parquet")))
+    assert f"the results of {kept} finished piece" in err and "run the same command" in err
     deadline = time.monotonic() + 10  # the session's workers end too
     while time.monotonic() < deadline:
         try:

@@ -217,7 +217,8 @@ def test_validate_with_another_main_model(capsys):
 
 def test_the_case_files_are_installed_with_the_package():
     """validate reads the cases the package carries (in a checkout, a link to
-    studies/validation; in a wheel, their copies), from whatever folder it runs."""
+    studies/validation; in a wheel, their copies), from whatever folder it runs. Run by
+    the CI on a wheel install, this compares the installed copies with the checkout."""
     from harsim_opt.validation.run import CASES_FOLDER
 
     installed = sorted(p.name for p in CASES_FOLDER.glob("*.toml"))

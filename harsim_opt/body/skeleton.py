@@ -28,6 +28,7 @@ both sides.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,11 +62,31 @@ SEGMENT_INDEX = {name: i for i, name in enumerate(SEGMENTS)}
 SPINE_DOF0 = DOF_INDEX[f"{LEVELS[0]}_flexion"]
 
 
-class Neutral(dict):
-    """The neutral postures by name; an unknown name is an :class:`InputError`."""
+class Neutral(Mapping):
+    """The neutral postures by name (read-only); an unknown name is an
+    :class:`InputError`."""
 
-    def __missing__(self, name):
-        raise InputError("neutral posture", name, f"must be one of {', '.join(self)}")
+    def __init__(self, postures: Mapping):
+        self._postures = dict(postures)
+
+    def __getitem__(self, name):
+        if name not in self._postures:
+            raise InputError("neutral posture", name,
+                             f"must be one of {', '.join(self._postures)}")
+        return self._postures[name]
+
+    def __iter__(self):
+        return iter(self._postures)
+
+    def __len__(self) -> int:
+        return len(self._postures)
+
+
+def _freeze(values) -> None:
+    """Make the numpy arrays among ``values`` read-only."""
+    for value in values:
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -90,14 +111,18 @@ class Skeleton:
     neutral: dict  # "standing" / "sitting" / "sitting_erect" -> (N_DOF,) posture
 
     def __post_init__(self):
-        """The skeleton's arrays are read-only: a posture taken from ``neutral`` and then
-        changed in place must not change the person (copy it first)."""
-        for value in vars(self).values():
-            if isinstance(value, np.ndarray):
-                value.flags.writeable = False
-        for q in self.neutral.values():
-            q.flags.writeable = False
+        """The skeleton is read-only, its arrays (the DH table's, the landmarks' points,
+        the neutral postures) too: a posture taken from ``neutral`` and then changed in
+        place must not change the person (copy it first)."""
+        _freeze(vars(self).values())
+        _freeze(vars(self.tree).values())
+        _freeze(point for _, point in self.landmarks.values())
+        _freeze(self.neutral.values())
         object.__setattr__(self, "neutral", Neutral(self.neutral))
+
+    def __setstate__(self, state: dict) -> None:  # unpickled (a pool's worker): frozen too
+        object.__setattr__(self, "__dict__", state)
+        self.__post_init__()
 
     @property
     def body_mass(self) -> float:

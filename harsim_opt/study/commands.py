@@ -75,31 +75,33 @@ def run_and_report(study, args) -> int:
     """Run a parsed study with the run options of ``args``; print and write the report."""
     from ..report.study import summary, violated_text, write_study_report
     from .executors import check_executor
-    from .runner import run_study
+    from .runner import results_stem, run_study
 
     html, stem = _paths(study, args.out, args.reduced)
     check_executor(args.executor, args.workers, names=("--executor", "--workers"))
     if args.scheduler and args.executor != "dask":
         raise InputError("--scheduler", args.scheduler, "needs --executor dask (a Dask "
                          f"scheduler's address; the executor is {args.executor})")
+    parts = Path(f"{results_stem(stem)}.parts")
+    before = set(parts.glob("part-*.parquet"))
     try:
         result = run_study(study, executor=args.executor, workers=args.workers,
                            address=args.scheduler, reduced=args.reduced,
                            results_path=stem, fresh=args.fresh,
                            progress=False if args.quiet else None)
     except KeyboardInterrupt:
-        parts = Path(f"{stem}.parts")
-        kept = len(list(parts.glob("*.parquet"))) if parts.is_dir() else 0
+        kept = len(set(parts.glob("part-*.parquet")) - before)
         print("harsim-opt run: interrupted; " + (
-            f"{kept} finished chunk{'s are' if kept > 1 else ' is'} kept in {parts}: run "
-            "the same command again to resume" if kept else
-            "no chunk had finished: nothing was kept"), file=sys.stderr)
+            f"the results of {kept} finished piece{'s' if kept > 1 else ''} of work (chunks "
+            f"of designs, or optimiser batches) are kept in {parts}: run the same command "
+            "again to resume" if kept else "no piece of work had finished: nothing new "
+            "was kept"), file=sys.stderr)
         return EXIT_INTERRUPTED
     previous = result.info.get("previous")
     if previous:  # said even with --quiet: these files moved
         print(f"harsim-opt run: the earlier tables held {previous['rows']} rows this run "
-              f"does not: kept as {previous.get('csv', '')} and {previous.get('parquet', '')}",
-              file=sys.stderr)
+              f"does not: kept in {previous['csv']} and {previous['parquet']} (a later run "
+              "reuses them)", file=sys.stderr)
     if result.info["reused"] and not args.quiet:
         print(f"harsim-opt run: reused {result.info['reused']} earlier results; --fresh to "
               "recompute", file=sys.stderr)

@@ -94,7 +94,7 @@ class ProcessExecutor(Executor):
         if abort:  # Ctrl-C: stop the workers now (a running chunk's result would be
             # dropped anyway); the pool then fails its futures itself (cancelling them
             # first would make its manager thread raise)
-            for process in list(getattr(self._pool, "_processes", {}).values()):
+            for process in list((getattr(self._pool, "_processes", None) or {}).values()):
                 process.terminate()
             self._pool.shutdown(wait=True)
         else:
@@ -150,23 +150,38 @@ class DaskExecutor(Executor):
 
 def spawn_safe_main() -> bool:
     """Whether spawned workers can start from this program: each worker imports the main
-    script again, so a script whose top level starts a study without an
-    ``if __name__ == "__main__":`` guard would start it again in every worker (and the
-    pool breaks). True for the ``harsim-opt`` command, interactive sessions and
-    notebooks (no script file) and scripts with that guard (read from their text)."""
+    module again (a script, or a module run with ``python -m``), so one whose top level
+    starts a study without an ``if __name__ == "__main__":`` guard would start it again
+    in every worker (and the pool breaks). True for interactive sessions and notebooks
+    (no main file), harsim_opt's own command, and main modules with that guard at their
+    top level (read from their source)."""
+    import ast
     import sys
 
     main = sys.modules.get("__main__")
     path = getattr(main, "__file__", None)
-    if path is None or getattr(main, "__package__", None):  # interactive, or python -m
+    spec = getattr(main, "__spec__", None)
+    if path is None or (spec is not None and spec.name.startswith("harsim_opt.")):
         return True
     try:
-        text = open(path, encoding="utf-8", errors="replace").read()
-    except OSError:
+        with open(path, encoding="utf-8", errors="replace") as fh:
+            tree = ast.parse(fh.read())
+    except (OSError, SyntaxError, ValueError):
         return False
-    return "harsim_opt.cli" in text or any(
-        f"__name__ == {q}__main__{q}" in text or f"{q}__main__{q} == __name__" in text
-        for q in "\"'")
+    return any(isinstance(node, ast.If) and _is_main_test(node.test) for node in tree.body)
+
+
+def _is_main_test(test) -> bool:
+    """``__name__ == "__main__"`` (either way round)."""
+    import ast
+
+    if not (isinstance(test, ast.Compare) and len(test.ops) == 1
+            and isinstance(test.ops[0], ast.Eq)):
+        return False
+    sides = [test.left, test.comparators[0]]
+    names = [x.id for x in sides if isinstance(x, ast.Name)]
+    texts = [x.value for x in sides if isinstance(x, ast.Constant)]
+    return names == ["__name__"] and texts == ["__main__"]
 
 
 def check_executor(kind: str, workers: int | None, *,

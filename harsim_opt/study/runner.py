@@ -448,14 +448,13 @@ def run_study(study, *, executor: str = "auto", workers: int | None = None,
     t0 = time.perf_counter()
     store, cache = None, {}
     if results_path is not None:
-        results_path = Path(results_path)
-        if results_path.suffix.lower() in (".csv", ".parquet"):
-            results_path = results_path.with_suffix("")
+        results_path = results_stem(results_path)
         store = ResultStore(results_path.with_name(results_path.name + ".parts"))
         if fresh:
             store.clear()
         else:
-            cache = store.load(also=[results_path.with_name(results_path.name + ".parquet")])
+            table_path = results_path.with_name(results_path.name + ".parquet")
+            cache = store.load(also=[table_path, previous_path(table_path)])
     m = study.method
     if m.kind == "optimize":
         n_tasks = len(study.population) + 1
@@ -485,24 +484,38 @@ def run_study(study, *, executor: str = "auto", workers: int | None = None,
     return result
 
 
+def previous_path(path: Path) -> Path:
+    """Where the rows an earlier table held and a later run does not are kept:
+    ``x.csv`` -> ``x.previous.csv``."""
+    return path.with_name(f"{path.stem}.previous{path.suffix}")
+
+
+def results_stem(path: str | Path) -> Path:
+    """A study's results path without a ``.csv`` or ``.parquet`` suffix."""
+    path = Path(path)
+    return path.with_suffix("") if path.suffix.lower() in (".csv", ".parquet") else path
+
+
 def _keep_previous(csv: Path, parquet: Path, table, info: dict) -> None:
-    """Before the run's tables replace earlier ones: if those hold rows this run does not
-    (a quick ``--reduced`` run written over a full one, another grid), move them to
-    ``<name>.previous.csv`` / ``.parquet`` (replacing an older pair) and say so in
-    ``info['previous']``: rows, paths. Nothing computed is lost."""
+    """Before the run's tables replace earlier ones: the rows those hold and this run
+    does not (a quick ``--reduced`` run written over a full one, another grid) join the
+    rows kept before in ``<name>.previous.csv`` / ``.parquet``; ``info['previous']``
+    says how many (``rows``) and where. Nothing computed is lost, and a later run
+    reuses them."""
     import pandas as pd
 
     try:
-        old = pd.read_parquet(parquet, columns=["case_id"])["case_id"]
+        old = pd.read_parquet(parquet)
     except Exception:  # no earlier table, or not one of ours: nothing to keep
         return
-    lost = int((~old.isin(table["case_id"])).sum())
-    if not lost:
+    lost = old[~old["case_id"].isin(table["case_id"])]
+    if lost.empty:
         return
-    kept = {}
-    for path in (csv, parquet):
-        if path.exists():
-            target = path.with_name(path.name.replace(path.suffix, f".previous{path.suffix}"))
-            path.replace(target)
-            kept[path.suffix[1:]] = target
-    info["previous"] = {"rows": lost, **kept}
+    kept_csv, kept_parquet = previous_path(csv), previous_path(parquet)
+    try:
+        lost_before = pd.read_parquet(kept_parquet)
+        keep = pd.concat([lost_before, lost]).drop_duplicates("case_id", keep="last")
+    except Exception:  # none kept before (or unreadable: replaced)
+        keep = lost
+    write_table(keep.reset_index(drop=True), kept_csv, kept_parquet)
+    info["previous"] = {"rows": len(lost), "csv": kept_csv, "parquet": kept_parquet}

@@ -46,8 +46,11 @@ from .compare import table3_comparison, table4_comparison
 from .paper import POLGA_THORACIC_MPA, table2
 
 #: The case files, installed with the package: in a source checkout ``cases`` is a link
-#: to ``studies/validation``, which a wheel holds as files.
+#: to ``studies/validation``, which a wheel holds as files (a checkout without links, as
+#: git makes on Windows by default, has a text file there: then the folder itself).
 CASES_FOLDER = Path(__file__).resolve().parent / "cases"
+if not CASES_FOLDER.is_dir():
+    CASES_FOLDER = Path(__file__).resolve().parents[2] / "studies" / "validation"
 LEVEL = "L4/L5"
 LEVEL_INDEX = LEVELS.index(LEVEL)
 THORACIC_LEVELS = tuple(lv for lv in LEVELS if lv.split("/")[0].startswith("T"))
