@@ -351,6 +351,17 @@ def test_sections_printed_values():
     assert sec.J[0] == pytest.approx(math.pi * a**3 * b**3 / (a**2 + b**2), rel=1e-14)
 
 
+def test_table1_second_moments_are_16_times_the_full_axes_ellipse():
+    """Table 1's inconsistency, kept on purpose (harsim_opt.anthropometry.sections): its
+    areas are pi/4 ry rz with ry, rz the full axes, its second moments pi/4 rz ry^3 on
+    those full axes, i.e. 16 times the ellipse's (pi/4 (ry/2)(rz/2)^3). A change of
+    convention must be a decision, and fail here."""
+    sec = vertebra_sections()
+    np.testing.assert_allclose(sec.A, math.pi / 4 * sec.ry * sec.rz, rtol=1e-3)
+    full_axes = math.pi / 4 * (sec.ry / 2) * (sec.rz / 2) ** 3  # about the lateral axis
+    np.testing.assert_allclose(sec.I_sagittal / full_axes, 16.0, rtol=5e-3)  # 3 digits
+
+
 def test_sections_scaled():
     s = Subject("female", REFERENCE_STATURE_M * 0.9, 60, scale_vertebrae=True)
     base = vertebra_sections()
