@@ -608,3 +608,18 @@ def test_example_studies_are_the_templates_with_their_defaults(key):
     assert render_study(key, name=name, path=path) == example
     if key == "workstation-height":
         assert TASKS[key].variables[0].range == (0.6, 1.2)
+
+
+def test_a_bad_value_in_a_when_patch_is_named_where_it_is_written(tmp_path):
+    """The value comes from variables.origin.when.floor, not from the template."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "studies" / "handling_strategies.toml"
+            ).read_text()
+    bad = "workplace.box.position = [40, 0.0, 0.0]"
+    text = text.replace("workplace.box.position = [0.40, 0.0, 0.0]", bad, 1)
+    with pytest.raises(InputError) as info:
+        load_study(write(tmp_path, text))
+    exc = info.value
+    assert exc.field == "variables.origin.when.floor.workplace.box.position"
+    assert text.splitlines()[exc.line - 1] == bad and "did you give cm?" in exc.allowed

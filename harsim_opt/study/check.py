@@ -94,8 +94,28 @@ def check_template(r: Reader, study: Study) -> None:
             if exc.source == r.source:
                 raise
             name = exc.field if exc.field.startswith(("scenario", "variables")) \
-                else f"scenario.{exc.field}"
+                else _patched_field(study, design, exc.field) or f"scenario.{exc.field}"
             at = ", ".join(f"{k} = {v!r}" for k, v in design.items())
             r.fail(name, exc.value, f"{exc.allowed} (with {at})")
         except HarsimError as exc:
             r.fail("scenario", None, f"{exc}")
+
+
+def _patched_field(study: Study, design: Mapping, field: str) -> str | None:
+    """Where a scenario field's value was written when a categorical variable's ``when``
+    patch for the design's value sets it (``variables.origin.when.floor.workplace.box.
+    position``), so that its error points at that line; None when no patch sets it."""
+    import re
+
+    keys = [k for k in re.split(r"\.|\[\d+\]", field) if k]
+    for v in study.variables:
+        value = design.get(v.name)
+        node = v.when.get(value) if v.kind == "categorical" else None
+        for key in keys:
+            if not isinstance(node, Mapping) or key not in node:
+                node = None
+                break
+            node = node[key]
+        if node is not None:
+            return f"variables.{v.name}.when.{value}.{field}"
+    return None
