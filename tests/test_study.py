@@ -623,3 +623,8 @@ def test_a_bad_value_in_a_when_patch_is_named_where_it_is_written(tmp_path):
     exc = info.value
     assert exc.field == "variables.origin.when.floor.workplace.box.position"
     assert text.splitlines()[exc.line - 1] == bad and "did you give cm?" in exc.allowed
+
+
+def test_one_reduced_person_may_be_given_as_a_string(tmp_path):
+    s = load_study(write(tmp_path, GOOD + '[reduced]\npeople = "male P95"\n'))
+    assert [p.label for p in s.reduced().population] == ["male P95"]  # was a KeyError

@@ -249,8 +249,7 @@ def parse_study(text: str, source: str = "<study>", *, default_name: str = "stud
     objective = _objective(r, r.table(data, "objective"))
     constraints = _constraints(r, data)
     method = _method(r, r.table(data, "method"), variables)
-    reduced = r.table(data, "reduced")
-    _reduced(r, reduced, population)
+    reduced = _reduced(r, r.table(data, "reduced"), population)
     study = Study(name, description, source, text, population, note, template, variables,
                   objective, constraints, method, reduced)
     check_template(r, study)
@@ -621,7 +620,9 @@ def _method(r: _Reader, t: Mapping, variables) -> Method:
     return m
 
 
-def _reduced(r: _Reader, t: Mapping, population) -> None:
+def _reduced(r: _Reader, t: Mapping, population) -> dict:
+    """The ``[reduced]`` table, checked; ``people`` as a list (one name may be given as a
+    string)."""
     r.keys(t, REDUCED_KEYS, "reduced")
     labels = r.string_list(t, "people", "reduced", [])
     known = [p.label for p in population]
@@ -639,3 +640,4 @@ def _reduced(r: _Reader, t: Mapping, population) -> None:
     if "xatol" in t:
         r.number(t, "xatol", "reduced", positive=True, maximum=0.5)
     r.boolean(t, "polish", "reduced", False)
+    return {**t, "people": labels} if "people" in t else dict(t)
