@@ -18,8 +18,12 @@ Tasks are chunks of design points (not one task per point), or whole optimisatio
 
 from __future__ import annotations
 
+import ast
 import multiprocessing
 import os
+import signal
+import sys
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 
 from ..errors import HarsimError, InputError
@@ -60,8 +64,6 @@ def _ignore_interrupts() -> None:
     """A worker's start: Ctrl-C reaches the whole process group, and only the main
     process handles it (it stops the workers; an interrupted worker could leave the pool
     waiting on it for ever)."""
-    import signal
-
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -155,9 +157,6 @@ def spawn_safe_main() -> bool:
     in every worker (and the pool breaks). True for interactive sessions and notebooks
     (no main file), harsim_opt's own command, and main modules with that guard at their
     top level (read from their source)."""
-    import ast
-    import sys
-
     main = sys.modules.get("__main__")
     path = getattr(main, "__file__", None)
     spec = getattr(main, "__spec__", None)
@@ -173,8 +172,6 @@ def spawn_safe_main() -> bool:
 
 def _is_main_test(test) -> bool:
     """``__name__ == "__main__"`` (either way round)."""
-    import ast
-
     if not (isinstance(test, ast.Compare) and len(test.ops) == 1
             and isinstance(test.ops[0], ast.Eq)):
         return False
@@ -205,8 +202,6 @@ def make_executor(kind: str = "local", workers: int | None = None,
         cpus = workers or os.cpu_count() or 1
         kind = "process" if n_tasks >= 4 and cpus > 1 else "local"
         if kind == "process" and not spawn_safe_main():
-            import warnings
-
             warnings.warn("running the study in this process: a process pool needs the "
                           "script's work under 'if __name__ == \"__main__\":' (every "
                           "worker imports the script again)", stacklevel=3)
