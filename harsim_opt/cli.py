@@ -90,7 +90,6 @@ def _add_evaluate(p: argparse.ArgumentParser) -> None:
 
 @command("evaluate", "evaluate one scenario: forces, moments and IDP at every joint")
 def _cmd_evaluate(args) -> int:
-
     from .report.io import html_path
     from .scenario import evaluate_scenario, load_scenario
     from .tables import format_evaluation

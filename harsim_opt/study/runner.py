@@ -434,7 +434,8 @@ def run_study(study, *, executor: str = "auto", workers: int | None = None,
         Run :meth:`Study.reduced` (fewer people and points) instead.
     results_path : path, optional
         Without suffix (a ``.csv`` or ``.parquet`` one is dropped): the run's table is
-        written to ``<path>.csv`` and ``<path>.parquet`` (replacing what they held),
+        written to ``<path>.csv`` and ``<path>.parquet`` (rows only the earlier ones
+        held move to ``<path>.previous.*``),
         chunks are flushed to ``<path>.parts/`` while running; rows already there (or in
         ``<path>.parquet`` from an earlier run of the same study) are reused by case id
         unless ``fresh`` (``info['reused']`` counts them).
